@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.25)
+project(lowvis VERSION 0.1.0 LANGUAGES CXX)
+
+# Layers may only depend on layers below them (docs/conventions.md).
+set_property(GLOBAL PROPERTY GLOBAL_DEPENDS_NO_CYCLES ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+option(LOWVIS_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(LOWVIS_BUILD_BENCHMARKS "Build the Google Benchmark executables" ON)
+option(LOWVIS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(LOWVIS_WERROR "Treat warnings in lowvis targets as errors" OFF)
+
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
+# Contrib modules are used only by the comparison baselines (lowvis_baselines).
+find_package(OpenCV 4.6 REQUIRED COMPONENTS ximgproc line_descriptor)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+if(LOWVIS_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+include(cmake/lowvis.cmake)
+
+if(LOWVIS_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+if(LOWVIS_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+endif()
+
+# Layer 0 .. top, in dependency order.
+add_subdirectory(src/lowvis/core)
+add_subdirectory(src/lowvis/lines)
+add_subdirectory(src/lowvis/baselines)
+add_subdirectory(src/lowvis/eval)
+add_subdirectory(apps/lowvis)
+if(LOWVIS_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

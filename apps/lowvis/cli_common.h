@@ -1,0 +1,50 @@
+// Shared helpers of the lowvis CLI: output files, JSON, drawing, exit codes.
+// No algorithm logic lives in the CLI.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "lowvis/lines/segment.h"
+
+namespace lowvis::cli {
+
+// Exit codes of every command.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;  // data or run-time failure
+inline constexpr int kExitUsage = 2;    // bad command line
+
+// A usage error detected after parsing (exit code 2).
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Writes `text` to `path` ("-" = stdout). An existing file is replaced only if
+// `force`; otherwise IoError. The file is written to a temporary name and
+// renamed, so an interrupted run never leaves a truncated file.
+void WriteTextOutput(const std::string& path, const std::string& text, bool force);
+
+// Writes JSON (2-space indent) with WriteTextOutput.
+void WriteJsonOutput(const std::string& path, const nlohmann::json& json, bool force);
+
+// Writes an image, refusing to replace an existing file unless `force`.
+void WriteImageOutput(const std::string& path, const cv::Mat& image, bool force);
+
+// Creates `dir` (and parents) if needed; IoError if it exists as a file.
+void EnsureDirectory(const std::string& dir);
+
+// A BGR copy of `image` with `segments` drawn in colour, endpoints marked.
+cv::Mat DrawSegmentsOverlay(const cv::Mat& image, const Segments& segments);
+
+// File name without directory and extension.
+std::string Stem(const std::string& path);
+
+// Adds --force to a command.
+void AddForceFlag(CLI::App* app, bool* force);
+
+}  // namespace lowvis::cli

@@ -1,0 +1,41 @@
+// lowvis command-line tool: parses arguments and dispatches to a command.
+// Exit codes: 0 success, 1 data or run-time failure, 2 usage error.
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "cli_common.h"
+#include "commands.h"
+#include "lowvis/core/error.h"
+
+int main(int argc, char** argv) {
+  using namespace lowvis::cli;
+  CLI::App app{"lowvis: low-level computer vision for resource-limited devices"};
+  app.name("lowvis");
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "lowvis 0.1.0");
+  Action action;
+  AddLinesCommand(app, &action);
+  AddBenchCommand(app, &action);
+  AddEvalCommand(app, &action);
+  AddDemoCommand(app, &action);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    std::cerr << "lowvis: " << e.what() << "\nRun 'lowvis --help' for usage.\n";
+    return kExitUsage;
+  }
+  try {
+    return action ? action() : kExitUsage;
+  } catch (const UsageError& e) {
+    std::cerr << "lowvis: " << e.what() << "\n";
+    return kExitUsage;
+  } catch (const lowvis::IoError& e) {
+    std::cerr << "lowvis: " << e.what() << "\n";
+    return kExitFailure;
+  } catch (const std::exception& e) {
+    std::cerr << "lowvis: " << e.what() << "\n";
+    return kExitFailure;
+  }
+}

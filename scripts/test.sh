@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Installs the Debian packages, builds (Release, tests on) and runs every CTest
+# test. Tests that need ../shared/data (label "data") skip with a message when
+# the datasets are absent. LOWVIS_SANITIZE=1 runs the suite on the ASan+UBSan build.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+bash "$root/scripts/setup.sh"
+bash "$root/scripts/build.sh"
+if [ "${LOWVIS_SANITIZE:-0}" = "1" ]; then dir="$root/build-asan"; else dir="$root/build"; fi
+export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0}"
+export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
+cd "$dir"
+ctest --output-on-failure -j "${LOWVIS_JOBS:-$(nproc)}" --timeout 600

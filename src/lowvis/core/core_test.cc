@@ -1,0 +1,113 @@
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+#include "lowvis/core/error.h"
+#include "lowvis/core/image.h"
+#include "lowvis/core/parallel.h"
+#include "lowvis/core/rng.h"
+#include "lowvis/core/timer.h"
+
+namespace lowvis {
+namespace {
+
+template <typename F>
+std::string InvalidArgumentMessage(F&& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(CheckArg, MessageNamesArgumentExpectationAndValue) {
+  const std::string m = InvalidArgumentMessage([] { LOWVIS_CHECK_ARG(1 > 2, "reps", ">= 1", -3); });
+  EXPECT_EQ(m, "reps: expected >= 1, got -3");
+}
+
+TEST(ToGray8, AcceptsGrayBgrBgraAndRejectsOtherTypes) {
+  cv::Mat gray(4, 5, CV_8UC1, cv::Scalar(7));
+  EXPECT_EQ(ToGray8(gray, "image").data, gray.data);  // no copy
+  cv::Mat bgr(4, 5, CV_8UC3, cv::Scalar(10, 20, 30));
+  cv::Mat g = ToGray8(bgr, "image");
+  EXPECT_EQ(g.type(), CV_8UC1);
+  EXPECT_EQ(g.at<uint8_t>(0, 0), 22);  // 0.114*10 + 0.587*20 + 0.299*30 = 22.06
+  EXPECT_EQ(ToGray8(cv::Mat(4, 5, CV_8UC4, cv::Scalar(1, 2, 3, 4)), "image").type(), CV_8UC1);
+  const std::string m = InvalidArgumentMessage([] { ToGray8(cv::Mat(3, 3, CV_16UC1), "image"); });
+  EXPECT_NE(m.find("image"), std::string::npos);
+  EXPECT_NE(m.find("CV_16UC1"), std::string::npos);
+  EXPECT_NE(m.find("CV_8UC1"), std::string::npos);
+  EXPECT_TRUE(ToGray8(cv::Mat(), "image").empty());
+}
+
+TEST(CheckImageSize, RejectsOversizedImagesWithoutOverflow) {
+  EXPECT_NO_THROW(CheckImageSize(640, 480, "image"));
+  EXPECT_NO_THROW(CheckImageSize(0, 0, "image"));
+  EXPECT_THROW(CheckImageSize(kMaxImageSide + 1, 1, "image"), std::invalid_argument);
+  EXPECT_THROW(CheckImageSize(-1, 5, "image"), std::invalid_argument);
+  const std::string m = InvalidArgumentMessage([] { CheckImageSize(kMaxImageSide, kMaxImageSide, "image"); });
+  EXPECT_NE(m.find("pixel count"), std::string::npos);
+  EXPECT_THROW(CheckGray8(cv::Mat(2, 2, CV_8UC3), "img"), std::invalid_argument);
+}
+
+TEST(ReadImage, MissingAndCorruptFilesNameThePath) {
+  const auto dir = std::filesystem::temp_directory_path() / "lowvis_core_test";
+  std::filesystem::create_directories(dir);
+  const std::string missing = (dir / "missing.png").string();
+  try {
+    ReadImage(missing);
+    FAIL();
+  } catch (const IoError& e) {
+    EXPECT_EQ(e.path(), missing);
+    EXPECT_NE(std::string(e.what()).find(missing), std::string::npos);
+  }
+  const std::string corrupt = (dir / "corrupt.png").string();
+  std::ofstream(corrupt) << "this is not a png";
+  EXPECT_THROW(ReadImage(corrupt), IoError);
+  EXPECT_THROW(ReadImage(dir.string()), IoError);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Summarize, MedianMinMaxMean) {
+  const SampleStats s = Summarize({5, 1, 3, 2});
+  EXPECT_DOUBLE_EQ(s.median, 2.5);
+  EXPECT_DOUBLE_EQ(s.min, 1);
+  EXPECT_DOUBLE_EQ(s.max, 5);
+  EXPECT_DOUBLE_EQ(s.mean, 2.75);
+  EXPECT_EQ(Summarize({}).count, 0);
+  EXPECT_DOUBLE_EQ(Summarize({4, 9, 1}).median, 4);
+}
+
+TEST(ParallelFor, VisitsEveryIndexOnceAndRethrows) {
+  std::vector<std::atomic<int>> hits(1000);
+  ParallelFor(0, 1000, 4, [&](int i) { hits[static_cast<size_t>(i)]++; });
+  for (const auto& h : hits) EXPECT_EQ(h.load(), 1);
+  ParallelFor(5, 5, 4, [&](int) { FAIL(); });
+  EXPECT_THROW(ParallelFor(0, 100, 3, [](int i) {
+                 if (i == 42) throw std::runtime_error("boom");
+               }),
+               std::runtime_error);
+  EXPECT_GE(ResolveThreads(0), 1);
+  EXPECT_EQ(ResolveThreads(3), 3);
+}
+
+TEST(Rng, SameSeedSameSequence) {
+  Rng a(42), b(42), c(43);
+  const double x = a.Uniform(0, 1);
+  EXPECT_EQ(x, b.Uniform(0, 1));
+  EXPECT_NE(x, c.Uniform(0, 1));
+}
+
+TEST(Timer, MeasuresNonNegativeElapsedTime) {
+  Timer t;
+  volatile double sink = 0;
+  for (int i = 0; i < 100000; ++i) sink = sink + i;
+  EXPECT_GE(t.ElapsedMs(), 0.0);
+}
+
+}  // namespace
+}  // namespace lowvis

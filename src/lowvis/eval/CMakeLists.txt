@@ -1,0 +1,15 @@
+lowvis_add_library(lowvis_eval
+  SOURCES data.cc yorkurban.cc homography_io.cc line_metrics.cc synthetic.cc report.cc
+          text_rows.cc line_runs.cc
+  DEPS lowvis_core lowvis_lines opencv_calib3d nlohmann_json::nlohmann_json)
+target_compile_definitions(lowvis_eval PRIVATE
+  LOWVIS_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+
+lowvis_add_test(lowvis_eval_test
+  SOURCES line_metrics_test.cc eval_test.cc
+  DEPS lowvis_eval)
+
+lowvis_add_test(lowvis_eval_data_test
+  SOURCES eval_data_test.cc
+  DEPS lowvis_eval
+  LABELS data)

@@ -1,0 +1,730 @@
+#include "lowvis/lines/elsed.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include <opencv2/imgproc.hpp>
+
+#include "lowvis/core/error.h"
+#include "lowvis/core/image.h"
+#include "lowvis/lines/internal/elsed_kernels.h"
+
+namespace lowvis {
+
+void ElsedOptions::Validate() const {
+  LOWVIS_CHECK_ARG(gaussian_ksize <= 2 || gaussian_ksize % 2 == 1,
+                   "ElsedOptions::gaussian_ksize", "an odd size or <= 2 (no blur)", gaussian_ksize);
+  LOWVIS_CHECK_ARG(gaussian_ksize <= 99, "ElsedOptions::gaussian_ksize", "<= 99", gaussian_ksize);
+  LOWVIS_CHECK_ARG(gaussian_ksize <= 2 || gaussian_sigma > 0,
+                   "ElsedOptions::gaussian_sigma", "> 0", gaussian_sigma);
+  LOWVIS_CHECK_ARG(gradient_threshold >= 1 && gradient_threshold <= 2040,
+                   "ElsedOptions::gradient_threshold", "a value in [1, 2040]", gradient_threshold);
+  LOWVIS_CHECK_ARG(anchor_threshold >= 0, "ElsedOptions::anchor_threshold", ">= 0", anchor_threshold);
+  LOWVIS_CHECK_ARG(scan_interval >= 1, "ElsedOptions::scan_interval", ">= 1", scan_interval);
+  LOWVIS_CHECK_ARG(min_line_length >= 3, "ElsedOptions::min_line_length", ">= 3", min_line_length);
+  LOWVIS_CHECK_ARG(line_fit_error_threshold > 0, "ElsedOptions::line_fit_error_threshold", "> 0",
+                   line_fit_error_threshold);
+  LOWVIS_CHECK_ARG(pixel_to_segment_distance > 0, "ElsedOptions::pixel_to_segment_distance", "> 0",
+                   pixel_to_segment_distance);
+  LOWVIS_CHECK_ARG(max_consecutive_outliers >= 0, "ElsedOptions::max_consecutive_outliers", ">= 0",
+                   max_consecutive_outliers);
+  LOWVIS_CHECK_ARG(window_slide >= 1 && window_slide < min_line_length, "ElsedOptions::window_slide",
+                   "a value in [1, min_line_length)", window_slide);
+  for (size_t i = 0; i < jump_lengths.size(); ++i) {
+    LOWVIS_CHECK_ARG(jump_lengths[i] >= 1 && jump_lengths[i] <= 64, "ElsedOptions::jump_lengths",
+                     "values in [1, 64]", jump_lengths[i]);
+    LOWVIS_CHECK_ARG(i == 0 || jump_lengths[i] > jump_lengths[i - 1], "ElsedOptions::jump_lengths",
+                     "strictly ascending values", jump_lengths[i]);
+  }
+  LOWVIS_CHECK_ARG(junction_eigenvalue_ratio >= 1, "ElsedOptions::junction_eigenvalue_ratio", ">= 1",
+                   junction_eigenvalue_ratio);
+  LOWVIS_CHECK_ARG(junction_angle_deg > 0 && junction_angle_deg < 90, "ElsedOptions::junction_angle_deg",
+                   "a value in (0, 90)", junction_angle_deg);
+  LOWVIS_CHECK_ARG(validation_threshold_rad > 0 && validation_threshold_rad < M_PI / 2,
+                   "ElsedOptions::validation_threshold_rad", "a value in (0, pi/2)", validation_threshold_rad);
+  LOWVIS_CHECK_ARG(validation_endpoint_skip >= 0, "ElsedOptions::validation_endpoint_skip", ">= 0",
+                   validation_endpoint_skip);
+  LOWVIS_CHECK_ARG(endpoint_extension_px >= 0 && endpoint_extension_px <= 64,
+                   "ElsedOptions::endpoint_extension_px", "a value in [0, 64]", endpoint_extension_px);
+}
+
+ElsedOptions ElsedNoJumpsOptions() {
+  ElsedOptions o;
+  o.treat_junctions = false;
+  o.jump_lengths.clear();
+  return o;
+}
+
+namespace {
+
+enum Dir : uint8_t { kRight = 0, kLeft = 1, kDown = 2, kUp = 3 };
+inline Dir Opposite(Dir d) { return static_cast<Dir>(d ^ 1); }
+
+// Pixel states in the drawing mask.
+constexpr uint8_t kFree = 0;     // not drawn
+constexpr uint8_t kEdge = 1;     // drawn, not a segment inlier
+constexpr uint8_t kSegment = 2;  // segment inlier
+constexpr uint8_t kProbe = 3;    // temporarily held while a jump is tested
+
+struct Px {
+  int32_t x, y;
+  Dir dir;
+};
+
+enum class StopReason { kBorder, kZeroGradient, kCollision };
+
+// Incremental total-least-squares line over integer pixels; sums relative to an
+// origin keep the int64 moments exact and small.
+struct LineFit {
+  int ox = 0, oy = 0;
+  int64_t n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
+
+  void Reset(int x, int y) {
+    ox = x;
+    oy = y;
+    n = sx = sy = sxx = sxy = syy = 0;
+  }
+  void Add(int x, int y) {
+    const int64_t u = x - ox, v = y - oy;
+    ++n;
+    sx += u;
+    sy += v;
+    sxx += u * u;
+    sxy += u * v;
+    syy += v * v;
+  }
+  void Remove(int x, int y) {
+    const int64_t u = x - ox, v = y - oy;
+    --n;
+    sx -= u;
+    sy -= v;
+    sxx -= u * u;
+    sxy -= u * v;
+    syy -= v * v;
+  }
+  // Returns the mean squared perpendicular residual and the line through the
+  // centroid (cx, cy) with unit normal (nx, ny).
+  double Fit(double* cx, double* cy, double* nx, double* ny) const {
+    const double inv = 1.0 / static_cast<double>(n);
+    const double mx = static_cast<double>(sx) * inv, my = static_cast<double>(sy) * inv;
+    const double a = static_cast<double>(sxx) * inv - mx * mx;
+    const double b = static_cast<double>(sxy) * inv - mx * my;
+    const double c = static_cast<double>(syy) * inv - my * my;
+    const double half = 0.5 * (a - c);
+    const double r = std::sqrt(half * half + b * b);
+    const double lmax = 0.5 * (a + c) + r;
+    const double lmin = 0.5 * (a + c) - r;
+    double vx, vy;
+    if (a >= c) {
+      vx = lmax - c;
+      vy = b;
+    } else {
+      vx = b;
+      vy = lmax - a;
+    }
+    const double norm = std::sqrt(vx * vx + vy * vy);
+    if (norm < 1e-12) {
+      vx = 1;
+      vy = 0;
+    } else {
+      vx /= norm;
+      vy /= norm;
+    }
+    *nx = -vy;
+    *ny = vx;
+    *cx = mx + ox;
+    *cy = my + oy;
+    return std::max(lmin, 0.0);
+  }
+};
+
+// The segment being grown while drawing.
+struct Grower {
+  bool has_line = false;
+  bool on_front = false;          // pixels now extend the segment's start
+  size_t start_offset = 0;        // chain pixels before the segment's first inlier
+  LineFit fit;
+  double cx = 0, cy = 0, nx = 0, ny = 1;
+  std::vector<Px> window;  // chain pixels before the line exists
+  size_t head = 0;         // first pixel of the current fitting window
+  std::vector<Px> back;    // inliers in drawing order from the segment start
+  std::vector<Px> front;   // inliers added at the start side, outward
+  std::vector<Px> outliers;
+
+  void Reset(int x, int y) {
+    has_line = on_front = false;
+    start_offset = 0;
+    fit.Reset(x, y);
+    window.clear();
+    head = 0;
+    back.clear();
+    front.clear();
+    outliers.clear();
+  }
+  size_t Inliers() const { return back.size() + front.size(); }
+  const Px& End() const {
+    if (on_front) return front.empty() ? back.front() : front.back();
+    return back.back();
+  }
+  double Distance(int x, int y) const { return nx * (x - cx) + ny * (y - cy); }
+  // True if p lies more than 1 px behind the current end along the line: the
+  // walk turned back along a thick (e.g. 45 degree) edge. Such pixels are
+  // outliers, so a segment never folds back over itself.
+  bool GoesBack(const Px& p) const {
+    const Px& e = End();
+    const double ux = -ny, uy = nx;
+    const double te = ux * (e.x - cx) + uy * (e.y - cy);
+    const double tp = ux * (p.x - cx) + uy * (p.y - cy);
+    return te >= 0 ? tp < te - 1.0 : tp > te + 1.0;
+  }
+  void Refit() { fit.Fit(&cx, &cy, &nx, &ny); }
+};
+
+}  // namespace
+
+struct ElsedDetector::Impl {
+  explicit Impl(const ElsedOptions& o) : opt(o) {
+    tan_validation = std::tan(o.validation_threshold_rad);
+    cos_junction = std::cos(o.junction_angle_deg * M_PI / 180.0);
+    jumps = o.treat_junctions && !o.jump_lengths.empty();
+  }
+
+  ElsedOptions opt;
+  double tan_validation = 0;
+  double cos_junction = 0;
+  bool jumps = true;
+
+  // Working buffers, reused across calls.
+  cv::Mat blurred;
+  internal::GradientPlanes grad;
+  std::vector<uint8_t> marks;
+  std::vector<int32_t> anchors;
+  std::vector<uint8_t> anchor_flags;
+  std::vector<Px> stack;
+  std::vector<Px> probe;
+  std::vector<Px> seed;
+  Grower grower;
+  Segments* out = nullptr;
+  int w = 0, h = 0;
+
+  int Index(int x, int y) const { return y * w + x; }
+
+  // Moves (x, y, dir) to the next edge pixel (Edge Drawing's walk).
+  bool Step(int* x, int* y, Dir* dir, StopReason* reason) const {
+    const int16_t* g = grad.g.data();
+    const int i = Index(*x, *y);
+    const bool vertical_edge = std::abs(grad.dx[i]) >= std::abs(grad.dy[i]);
+    Dir d = *dir;
+    // When the edge orientation turns, take the side whose three pixels ahead
+    // hold the strongest undrawn one, so a thick diagonal ridge is not walked
+    // back into the chain just drawn (ties: down / right).
+    auto best_free = [&](int j0, int step) {
+      int best = -1;
+      for (int k = -1; k <= 1; ++k) {
+        const int j = j0 + k * step;
+        if (marks[j] == kFree && g[j] > best) best = g[j];
+      }
+      return best;
+    };
+    if (vertical_edge && (d == kRight || d == kLeft)) {
+      d = best_free(i + w, 1) >= best_free(i - w, 1) ? kDown : kUp;
+    } else if (!vertical_edge && (d == kUp || d == kDown)) {
+      d = best_free(i + 1, w) >= best_free(i - 1, w) ? kRight : kLeft;
+    }
+    int sx = *x, sy = *y;  // straight ahead
+    int ax, ay, bx, by;    // the two diagonals ahead
+    switch (d) {
+      case kRight:
+        sx += 1;
+        ax = bx = sx;
+        ay = sy - 1;
+        by = sy + 1;
+        break;
+      case kLeft:
+        sx -= 1;
+        ax = bx = sx;
+        ay = sy - 1;
+        by = sy + 1;
+        break;
+      case kDown:
+        sy += 1;
+        ay = by = sy;
+        ax = sx - 1;
+        bx = sx + 1;
+        break;
+      default:
+        sy -= 1;
+        ay = by = sy;
+        ax = sx - 1;
+        bx = sx + 1;
+        break;
+    }
+    // All three lie in [0, size-1] because (x, y) keeps a 1-pixel margin.
+    const int gs = g[Index(sx, sy)], ga = g[Index(ax, ay)], gb = g[Index(bx, by)];
+    int nx = sx, ny = sy;
+    if (ga > gs && ga > gb) {
+      nx = ax;
+      ny = ay;
+    } else if (gb > gs && gb > ga) {
+      nx = bx;
+      ny = by;
+    }
+    if (nx < 1 || ny < 1 || nx > w - 2 || ny > h - 2) {
+      *reason = StopReason::kBorder;
+      return false;
+    }
+    const int j = Index(nx, ny);
+    if (g[j] == 0) {
+      *reason = StopReason::kZeroGradient;
+      return false;
+    }
+    if (marks[j] != kFree) {
+      *reason = StopReason::kCollision;
+      return false;
+    }
+    *x = nx;
+    *y = ny;
+    *dir = d;
+    return true;
+  }
+
+  void AddInlier(Grower& gr, const Px& p) {
+    marks[Index(p.x, p.y)] = kSegment;
+    (gr.on_front ? gr.front : gr.back).push_back(p);
+    gr.fit.Add(p.x, p.y);
+    gr.Refit();
+  }
+
+  // Feeds a drawn pixel to the grower. Returns false when the segment must stop
+  // (more than max_consecutive_outliers consecutive outliers).
+  bool Add(Grower& gr, const Px& p) {
+    if (!gr.has_line) {
+      gr.window.push_back(p);
+      gr.fit.Add(p.x, p.y);
+      if (gr.window.size() - gr.head >= static_cast<size_t>(opt.min_line_length)) {
+        double cx, cy, nx, ny;
+        const double mse = gr.fit.Fit(&cx, &cy, &nx, &ny);
+        if (mse < opt.line_fit_error_threshold) {
+          gr.has_line = true;
+          gr.cx = cx;
+          gr.cy = cy;
+          gr.nx = nx;
+          gr.ny = ny;
+          for (size_t k = gr.head; k < gr.window.size(); ++k) {
+            marks[Index(gr.window[k].x, gr.window[k].y)] = kSegment;
+            gr.back.push_back(gr.window[k]);
+          }
+          // Pixels the sliding window dropped before the fit succeeded are
+          // taken back while they are inliers, so the segment starts where the
+          // line does (e.g. right after a corner) rather than a few pixels on.
+          size_t k = gr.head;
+          while (k > 0) {
+            const Px& q = gr.window[k - 1];
+            if (marks[Index(q.x, q.y)] != kEdge ||
+                std::abs(gr.Distance(q.x, q.y)) >= opt.pixel_to_segment_distance) {
+              break;
+            }
+            marks[Index(q.x, q.y)] = kSegment;
+            gr.front.push_back(q);
+            gr.fit.Add(q.x, q.y);
+            --k;
+          }
+          if (k < gr.head) gr.Refit();
+          gr.start_offset = k;
+        } else {
+          for (int k = 0; k < opt.window_slide; ++k) {
+            gr.fit.Remove(gr.window[gr.head].x, gr.window[gr.head].y);
+            ++gr.head;
+          }
+        }
+      }
+      return true;
+    }
+    if (std::abs(gr.Distance(p.x, p.y)) < opt.pixel_to_segment_distance && !gr.GoesBack(p)) {
+      gr.outliers.clear();
+      AddInlier(gr, p);
+      return true;
+    }
+    gr.outliers.push_back(p);
+    return gr.outliers.size() <= static_cast<size_t>(opt.max_consecutive_outliers);
+  }
+
+  void ReleaseOutliers(Grower& gr) {
+    for (const Px& o : gr.outliers) marks[Index(o.x, o.y)] = kFree;
+  }
+
+  // Structure-tensor test of a jump region: the probe pixels and their
+  // neighbours across the line must have one dominant gradient direction close
+  // to the segment normal.
+  bool JunctionValid(const Grower& gr, bool mostly_horizontal) const {
+    double sxx = 0, sxy = 0, syy = 0;
+    for (const Px& p : probe) {
+      for (int o = -1; o <= 1; ++o) {
+        const int x = std::clamp(mostly_horizontal ? p.x : p.x + o, 0, w - 1);
+        const int y = std::clamp(mostly_horizontal ? p.y + o : p.y, 0, h - 1);
+        const double gx = grad.dx[Index(x, y)], gy = grad.dy[Index(x, y)];
+        sxx += gx * gx;
+        sxy += gx * gy;
+        syy += gy * gy;
+      }
+    }
+    const double half = 0.5 * (sxx - syy);
+    const double r = std::sqrt(half * half + sxy * sxy);
+    const double lmax = 0.5 * (sxx + syy) + r;
+    const double lmin = 0.5 * (sxx + syy) - r;
+    if (lmax <= 0 || lmax <= opt.junction_eigenvalue_ratio * std::max(lmin, 0.0)) return false;
+    double vx, vy;
+    if (sxx >= syy) {
+      vx = lmax - syy;
+      vy = sxy;
+    } else {
+      vx = sxy;
+      vy = lmax - sxx;
+    }
+    const double norm = std::sqrt(vx * vx + vy * vy);
+    if (norm <= 0) return false;
+    return std::abs(vx * gr.nx + vy * gr.ny) / norm >= cos_junction;
+  }
+
+  // Tries to extend the segment over a discontinuity at its current end. On
+  // success the segment has grown and (x, y, dir) is where drawing resumes.
+  bool TryJump(Grower& gr, int* x, int* y, Dir* dir) {
+    if (!gr.has_line) return false;
+    const Px end = gr.End();
+    const double d = gr.Distance(end.x, end.y);
+    const double px = end.x - d * gr.nx, py = end.y - d * gr.ny;
+    double ux = -gr.ny, uy = gr.nx;
+    if (ux * (px - gr.cx) + uy * (py - gr.cy) < 0) {
+      ux = -ux;
+      uy = -uy;
+    }
+    const bool mostly_horizontal = std::abs(ux) >= std::abs(uy);
+    const Dir jump_dir = mostly_horizontal ? (ux > 0 ? kRight : kLeft) : (uy > 0 ? kDown : kUp);
+    const size_t inliers = gr.Inliers();
+    for (const int jump : opt.jump_lengths) {
+      if (inliers <= static_cast<size_t>(jump)) continue;
+      const double tx = px + jump * ux, ty = py + jump * uy;
+      const int bx = static_cast<int>(std::floor(tx)), by = static_cast<int>(std::floor(ty));
+      int lx = -1, ly = -1, best = 0;
+      for (int oy = 0; oy <= 1; ++oy) {
+        for (int ox = 0; ox <= 1; ++ox) {
+          const int qx = std::clamp(bx + ox, 1, w - 2), qy = std::clamp(by + oy, 1, h - 2);
+          const int v = grad.g[Index(qx, qy)];
+          if (v > best) {
+            best = v;
+            lx = qx;
+            ly = qy;
+          }
+        }
+      }
+      if (best == 0 || marks[Index(lx, ly)] != kFree) continue;
+      if (std::abs(gr.Distance(lx, ly)) >= opt.pixel_to_segment_distance) continue;
+      // Draw `jump` pixels from the landing pixel; all must be line inliers.
+      probe.clear();
+      probe.push_back({lx, ly, jump_dir});
+      marks[Index(lx, ly)] = kProbe;
+      int cx = lx, cy = ly;
+      Dir cd = jump_dir;
+      bool ok = true;
+      while (probe.size() < static_cast<size_t>(jump)) {
+        StopReason reason;
+        if (!Step(&cx, &cy, &cd, &reason) ||
+            std::abs(gr.Distance(cx, cy)) >= opt.pixel_to_segment_distance) {
+          ok = false;
+          break;
+        }
+        marks[Index(cx, cy)] = kProbe;
+        probe.push_back({cx, cy, cd});
+      }
+      if (ok) ok = JunctionValid(gr, mostly_horizontal);
+      if (!ok) {
+        for (const Px& p : probe) marks[Index(p.x, p.y)] = kFree;
+        continue;
+      }
+      // Accept: the free inlier pixels on the jump path, then the probe.
+      AddJumpPath(gr, end.x, end.y, lx, ly);
+      for (const Px& p : probe) AddInlier(gr, p);
+      gr.outliers.clear();
+      *x = probe.back().x;
+      *y = probe.back().y;
+      *dir = probe.back().dir;
+      return true;
+    }
+    return false;
+  }
+
+  // Bresenham from (x0, y0) to (x1, y1), both excluded.
+  void AddJumpPath(Grower& gr, int x0, int y0, int x1, int y1) {
+    const int dx = std::abs(x1 - x0), sx = x0 < x1 ? 1 : -1;
+    const int dy = -std::abs(y1 - y0), sy = y0 < y1 ? 1 : -1;
+    int err = dx + dy;
+    int x = x0, y = y0;
+    for (;;) {
+      const int e2 = 2 * err;
+      if (e2 >= dy) {
+        err += dy;
+        x += sx;
+      }
+      if (e2 <= dx) {
+        err += dx;
+        y += sy;
+      }
+      if (x == x1 && y == y1) return;
+      if (marks[Index(x, y)] == kFree &&
+          std::abs(gr.Distance(x, y)) < opt.pixel_to_segment_distance) {
+        AddInlier(gr, {x, y, kRight});
+      }
+    }
+  }
+
+  // Draws from (x, y) in direction dir, growing `gr`, until the chain ends.
+  void Walk(Grower& gr, int x, int y, Dir dir) {
+    for (;;) {
+      StopReason reason;
+      if (!Step(&x, &y, &dir, &reason)) {
+        ReleaseOutliers(gr);
+        gr.outliers.clear();
+        if (jumps && reason != StopReason::kBorder && TryJump(gr, &x, &y, &dir)) continue;
+        return;
+      }
+      marks[Index(x, y)] = kEdge;
+      if (!Add(gr, {x, y, dir})) {
+        ReleaseOutliers(gr);
+        stack.push_back(gr.outliers.front());  // continue as plain Edge Drawing there
+        gr.outliers.clear();
+        if (jumps && TryJump(gr, &x, &y, &dir)) continue;
+        return;
+      }
+    }
+  }
+
+  // Final validation on gradient orientation; returns the salience score or -1.
+  int ValidationScore(const Grower& gr) const {
+    const size_t n = gr.Inliers();
+    const size_t skip = std::min(static_cast<size_t>(opt.validation_endpoint_skip), n / 10);
+    int inliers = 0, outliers = 0;
+    auto test = [&](const Px& p) {
+      const double d = gr.Distance(p.x, p.y);
+      const double qx = std::clamp(p.x - d * gr.nx, 0.0, static_cast<double>(w - 1));
+      const double qy = std::clamp(p.y - d * gr.ny, 0.0, static_cast<double>(h - 1));
+      const int x0 = std::min(static_cast<int>(qx), w - 2);
+      const int y0 = std::min(static_cast<int>(qy), h - 2);
+      const double fx = qx - x0, fy = qy - y0;
+      const int i = Index(x0, y0);
+      auto bilinear = [&](const std::vector<int16_t>& plane) {
+        const double top = plane[i] + fx * (plane[i + 1] - plane[i]);
+        const double bottom = plane[i + w] + fx * (plane[i + w + 1] - plane[i + w]);
+        return top + fy * (bottom - top);
+      };
+      const double gx = bilinear(grad.dx), gy = bilinear(grad.dy);
+      const double dot = gx * gr.nx + gy * gr.ny;
+      const double cross = gx * gr.ny - gy * gr.nx;
+      if ((gx != 0 || gy != 0) && std::abs(cross) <= tan_validation * std::abs(dot)) {
+        ++inliers;
+      } else {
+        ++outliers;
+      }
+    };
+    size_t k = 0;
+    for (auto it = gr.front.rbegin(); it != gr.front.rend(); ++it, ++k) {
+      if (k >= skip && k + skip < n) test(*it);
+    }
+    for (const Px& p : gr.back) {
+      if (k >= skip && k + skip < n) test(p);
+      ++k;
+    }
+    return inliers > outliers ? inliers : -1;
+  }
+
+  // |gradient . normal| at (x, y), bilinearly interpolated; 0 outside the image.
+  double NormalGradient(double x, double y, double nx, double ny) const {
+    if (!(x >= 0 && y >= 0 && x <= w - 1 && y <= h - 1)) return 0;
+    const int x0 = std::min(static_cast<int>(x), w - 2);
+    const int y0 = std::min(static_cast<int>(y), h - 2);
+    const double fx = x - x0, fy = y - y0;
+    const int i = Index(x0, y0);
+    auto bilinear = [&](const std::vector<int16_t>& plane) {
+      const double top = plane[i] + fx * (plane[i + 1] - plane[i]);
+      const double bottom = plane[i + w] + fx * (plane[i + w + 1] - plane[i + w]);
+      return top + fy * (bottom - top);
+    };
+    return std::abs(bilinear(grad.dx) * nx + bilinear(grad.dy) * ny);
+  }
+
+  // Moves an endpoint outward along the segment (direction (dx, dy)) to where
+  // the gradient across the line falls to half of `reference` (its typical
+  // value along the segment), with linear interpolation between 0.25 px
+  // samples. At a corner of a blurred step edge this half-height point is the
+  // corner itself; the pixel chain stops 1-3 px short of it, where the
+  // gradient orientation starts to turn. Endpoints only move outward.
+  void ExtendEndpoint(const Grower& gr, double reference, float* x, float* y, double dx, double dy) const {
+    const double len = std::sqrt(dx * dx + dy * dy);
+    if (!(len > 0) || !(reference > 0)) return;
+    const double ux = dx / len, uy = dy / len;
+    const double half = 0.5 * reference;
+    constexpr double kStep = 0.25;
+    double t = 0;
+    double v = NormalGradient(*x, *y, gr.nx, gr.ny);
+    if (v < half) return;
+    for (;;) {
+      const double tn = t + kStep;
+      if (tn > opt.endpoint_extension_px) break;
+      const double vn = NormalGradient(*x + tn * ux, *y + tn * uy, gr.nx, gr.ny);
+      if (vn < half) {
+        t += kStep * (v - half) / (v - vn);
+        break;
+      }
+      t = tn;
+      v = vn;
+    }
+    *x = static_cast<float>(*x + t * ux);
+    *y = static_cast<float>(*y + t * uy);
+  }
+
+  // Mean |gradient . normal| over the segment's inlier pixels.
+  double MeanNormalGradient(const Grower& gr) const {
+    double sum = 0;
+    for (const Px& p : gr.back) sum += NormalGradient(p.x, p.y, gr.nx, gr.ny);
+    for (const Px& p : gr.front) sum += NormalGradient(p.x, p.y, gr.nx, gr.ny);
+    const size_t n = gr.Inliers();
+    return n > 0 ? sum / static_cast<double>(n) : 0;
+  }
+
+  void Finish(Grower& gr) {
+    if (!gr.has_line) return;
+    const Px& first = gr.front.empty() ? gr.back.front() : gr.front.back();
+    const Px& last = gr.back.back();
+    const double d0 = gr.Distance(first.x, first.y), d1 = gr.Distance(last.x, last.y);
+    Segment s;
+    s.x0 = static_cast<float>(first.x - d0 * gr.nx);
+    s.y0 = static_cast<float>(first.y - d0 * gr.ny);
+    s.x1 = static_cast<float>(last.x - d1 * gr.nx);
+    s.y1 = static_cast<float>(last.y - d1 * gr.ny);
+    if (opt.endpoint_extension_px > 0) {
+      const double reference = MeanNormalGradient(gr);
+      ExtendEndpoint(gr, reference, &s.x1, &s.y1, s.x1 - s.x0, s.y1 - s.y0);
+      ExtendEndpoint(gr, reference, &s.x0, &s.y0, s.x0 - s.x1, s.y0 - s.y1);
+    }
+    const float length = s.Length();
+    // Guard against degenerate (zero-length or non-finite) segments.
+    if (!(length >= 1.0f) || !std::isfinite(length)) return;
+    if (opt.validate) {
+      const int score = w >= 2 && h >= 2 ? ValidationScore(gr) : -1;
+      if (score < 0) return;
+      s.score = static_cast<float>(score);
+    } else {
+      s.score = length;
+    }
+    out->push_back(s);
+  }
+
+  void DrainStack() {
+    while (!stack.empty()) {
+      const Px p = stack.back();
+      stack.pop_back();
+      const int i = Index(p.x, p.y);
+      if (marks[i] != kFree || grad.g[i] == 0) continue;
+      marks[i] = kEdge;
+      grower.Reset(p.x, p.y);
+      Add(grower, p);
+      Walk(grower, p.x, p.y, p.dir);
+      Finish(grower);
+    }
+  }
+
+  void DrawFromAnchor(int32_t a) {
+    const int ax = a % w, ay = a / w;
+    const bool vertical_edge = std::abs(grad.dx[a]) >= std::abs(grad.dy[a]);
+    const Dir d1 = vertical_edge ? kDown : kRight;
+    Grower& gr = grower;
+    marks[a] = kEdge;
+    gr.Reset(ax, ay);
+    Add(gr, {ax, ay, d1});
+    Walk(gr, ax, ay, d1);
+    // The segment is continued through the anchor when it starts near it and
+    // the anchor lies on its line.
+    const bool spans_anchor =
+        gr.has_line && gr.start_offset < static_cast<size_t>(opt.min_line_length) &&
+        std::abs(gr.Distance(ax, ay)) < opt.pixel_to_segment_distance;
+    if (spans_anchor) {
+      gr.on_front = true;
+      Walk(gr, ax, ay, Opposite(d1));
+      Finish(gr);
+      DrainStack();
+      return;
+    }
+    // Pixels next to the anchor that joined no segment seed the other side.
+    seed.clear();
+    const size_t limit = std::min(gr.window.size(), static_cast<size_t>(opt.min_line_length - 1));
+    for (size_t k = 0; k < limit; ++k) {
+      const Px& p = gr.window[k];
+      if (marks[Index(p.x, p.y)] != kEdge) break;
+      seed.push_back(p);
+    }
+    Finish(gr);
+    DrainStack();
+    gr.Reset(ax, ay);
+    for (auto it = seed.rbegin(); it != seed.rend(); ++it) {
+      if (marks[Index(it->x, it->y)] == kEdge) Add(gr, *it);
+    }
+    Walk(gr, ax, ay, Opposite(d1));
+    Finish(gr);
+    DrainStack();
+  }
+
+  void Run(const cv::Mat& image, Segments* segments) {
+    segments->clear();
+    const cv::Mat gray = ToGray8(image, "image");
+    w = gray.cols;
+    h = gray.rows;
+    if (w < 3 || h < 3) return;
+    const cv::Mat* src = &gray;
+    if (opt.gaussian_ksize > 2) {
+      cv::GaussianBlur(gray, blurred, cv::Size(opt.gaussian_ksize, opt.gaussian_ksize),
+                       opt.gaussian_sigma, opt.gaussian_sigma, cv::BORDER_REPLICATE | cv::BORDER_ISOLATED);
+      src = &blurred;
+    }
+    internal::ComputeGradients(*src, opt.gradient_threshold, &grad);
+    marks.assign(static_cast<size_t>(w) * static_cast<size_t>(h), kFree);
+    anchors.clear();
+    internal::FindAnchors(grad, opt.anchor_threshold, opt.scan_interval, &anchor_flags, &anchors);
+    out = segments;
+    stack.clear();
+    for (const int32_t a : anchors) {
+      if (marks[a] == kFree) DrawFromAnchor(a);
+    }
+    out = nullptr;
+    std::sort(segments->begin(), segments->end(), [](const Segment& l, const Segment& r) {
+      if (l.score != r.score) return l.score > r.score;
+      const float ll = l.Length(), lr = r.Length();
+      if (ll != lr) return ll > lr;
+      if (l.x0 != r.x0) return l.x0 < r.x0;
+      if (l.y0 != r.y0) return l.y0 < r.y0;
+      if (l.x1 != r.x1) return l.x1 < r.x1;
+      return l.y1 < r.y1;
+    });
+  }
+};
+
+ElsedDetector::ElsedDetector(const ElsedOptions& options) {
+  options.Validate();
+  impl_ = std::make_unique<Impl>(options);
+}
+
+ElsedDetector::~ElsedDetector() = default;
+
+std::string ElsedDetector::Name() const { return impl_->jumps ? "elsed" : "elsed-nj"; }
+
+void ElsedDetector::Detect(const cv::Mat& image, Segments* segments) {
+  LOWVIS_CHECK_ARG(segments != nullptr, "segments", "a non-null output vector", "nullptr");
+  impl_->Run(image, segments);
+}
+
+const ElsedOptions& ElsedDetector::options() const { return impl_->opt; }
+
+std::unique_ptr<ElsedDetector> CreateElsed(const ElsedOptions& options) {
+  return std::make_unique<ElsedDetector>(options);
+}
+
+}  // namespace lowvis
