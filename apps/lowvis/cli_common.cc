@@ -107,4 +107,15 @@ void AddForceFlag(CLI::App* app, bool* force) {
   app->add_flag("--force", *force, "Replace output files that already exist");
 }
 
+StdoutToStderr::StdoutToStderr(bool active) {
+  if (active) saved_ = std::cout.rdbuf(std::cerr.rdbuf());
+}
+
+void StdoutToStderr::Restore() {
+  if (saved_ == nullptr) return;
+  std::cout.flush();
+  std::cout.rdbuf(saved_);
+  saved_ = nullptr;
+}
+
 }  // namespace lowvis::cli

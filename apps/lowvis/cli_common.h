@@ -3,6 +3,7 @@
 #pragma once
 
 #include <stdexcept>
+#include <streambuf>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -46,5 +47,21 @@ std::string Stem(const std::string& path);
 
 // Adds --force to a command.
 void AddForceFlag(CLI::App* app, bool* force);
+
+// While active, sends std::cout to std::cerr, so that with "--json -" stdout
+// holds only the JSON: the human-readable report and the diagnostics OpenCV's
+// line_descriptor prints to std::cout go to stderr. Create and Restore() on the
+// main thread only, outside any parallel section.
+class StdoutToStderr {
+ public:
+  explicit StdoutToStderr(bool active);
+  ~StdoutToStderr() { Restore(); }
+  StdoutToStderr(const StdoutToStderr&) = delete;
+  StdoutToStderr& operator=(const StdoutToStderr&) = delete;
+  void Restore();
+
+ private:
+  std::streambuf* saved_ = nullptr;
+};
 
 }  // namespace lowvis::cli

@@ -1,1 +1,599 @@
+// End-to-end tests of the lowvis command-line tool: each test runs the built
+// binary (LOWVIS_CLI_PATH) with stdout and stderr captured into files of a
+// fresh temporary directory, and checks exit codes, messages and outputs.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#ifndef LOWVIS_CLI_PATH
+#error "LOWVIS_CLI_PATH must be defined by the build"
+#endif
+
+namespace {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+const std::vector<std::string> kDetectors = {"elsed", "elsed-nj", "lsd",
+                                             "fld",   "edlines",  "edlines-ld"};
+const char* const kSamples = "/usr/share/doc/opencv-doc/examples/data";
+
+// A fresh directory under the system temp directory, removed with its contents.
+class TempDir {
+ public:
+  TempDir() {
+    static std::atomic<int> counter{0};
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    const std::string name = std::string("lowvis_cli_test_") + std::to_string(::getpid()) + "_" +
+                             std::to_string(counter++) + "_" + (info ? info->name() : "x");
+    path_ = fs::temp_directory_path() / name;
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const fs::path& path() const { return path_; }
+  std::string operator/(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  fs::path path_;
+};
+
+std::string ReadFile(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+void WriteFile(const fs::path& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << bytes;
+}
+
+std::string ShellQuote(const std::string& s) {
+  std::string q = "'";
+  for (const char c : s) {
+    if (c == '\'') q += "'\\''";
+    else q += c;
+  }
+  return q + "'";
+}
+
+struct CliResult {
+  int exit_code = -1;
+  std::string out;
+  std::string err;
+};
+
+// Runs `lowvis ARGS...` with the working directory `cwd`, capturing stdout and
+// stderr; `env` is prepended to the command line (e.g. "LOWVIS_DATA=/x").
+CliResult RunCli(const std::vector<std::string>& args, const TempDir& cwd,
+                 const std::string& env = "") {
+  static std::atomic<int> counter{0};
+  const int n = counter++;
+  const fs::path out = cwd.path() / (".stdout" + std::to_string(n));
+  const fs::path err = cwd.path() / (".stderr" + std::to_string(n));
+  std::string command = "cd " + ShellQuote(cwd.path().string()) + " && " + env + " " +
+                        ShellQuote(LOWVIS_CLI_PATH);
+  for (const std::string& a : args) command += " " + ShellQuote(a);
+  command += " >" + ShellQuote(out.string()) + " 2>" + ShellQuote(err.string()) + " </dev/null";
+  const int status = std::system(command.c_str());
+  CliResult r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1000 - status;
+  r.out = ReadFile(out);
+  r.err = ReadFile(err);
+  fs::remove(out);
+  fs::remove(err);
+  return r;
+}
+
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+bool Contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+// A rotated rectangle (centre (160, 120), 160x100, 17 degrees) of 200 on 40,
+// anti-aliased, 320x240; `corners` receives its corners in pixel coordinates.
+cv::Mat RectangleImage(std::vector<cv::Point2f>* corners = nullptr) {
+  cv::Mat image(240, 320, CV_8UC1, cv::Scalar(40));
+  const cv::RotatedRect rect(cv::Point2f(160, 120), cv::Size2f(160, 100), 17.f);
+  cv::Point2f c[4];
+  rect.points(c);
+  constexpr int kShift = 4;
+  std::vector<cv::Point> poly;
+  for (const auto& p : c) poly.emplace_back(cvRound(p.x * 16), cvRound(p.y * 16));
+  cv::fillPoly(image, std::vector<std::vector<cv::Point>>{poly}, cv::Scalar(200), cv::LINE_AA,
+               kShift);
+  if (corners != nullptr) corners->assign(c, c + 4);
+  return image;
+}
+
+// A colourful BGR scene: rectangles and a triangle of different hues.
+cv::Mat ColourImage() {
+  cv::Mat image(240, 320, CV_8UC3, cv::Scalar(30, 60, 90));
+  cv::rectangle(image, cv::Rect(40, 30, 120, 90), cv::Scalar(20, 200, 240), cv::FILLED);
+  cv::rectangle(image, cv::Rect(150, 110, 130, 100), cv::Scalar(220, 40, 60), cv::FILLED);
+  const std::vector<cv::Point> tri = {{30, 210}, {120, 150}, {140, 225}};
+  cv::fillPoly(image, std::vector<std::vector<cv::Point>>{tri}, cv::Scalar(90, 250, 30),
+               cv::LINE_AA);
+  return image;
+}
+
+std::string WriteImage(const TempDir& dir, const std::string& name, const cv::Mat& image) {
+  const std::string path = dir / name;
+  EXPECT_TRUE(cv::imwrite(path, image)) << path;
+  return path;
+}
+
+// Runs `lowvis lines IMAGE --json - [extra]` and parses stdout.
+json LinesJson(const TempDir& dir, const std::string& image, std::vector<std::string> extra = {}) {
+  std::vector<std::string> args = {"lines", image, "--json", "-"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  const CliResult r = RunCli(args, dir);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  try {
+    return json::parse(r.out);
+  } catch (const json::exception& e) {
+    ADD_FAILURE() << "stdout is not JSON (" << e.what() << "):\n" << r.out;
+    return json();
+  }
+}
+
+// The segments array of the only image of a `lines` JSON document.
+json OnlySegments(const json& doc) {
+  if (!doc.is_object() || !doc.contains("images") || doc["images"].size() != 1) return json();
+  return doc["images"][0]["segments"];
+}
+
+// Expects a usage error: exit 2, nothing on stdout, a "lowvis: ..." message on
+// the first stderr line (followed at most by the "Run 'lowvis --help'" hint).
+void ExpectUsageError(const CliResult& r, const std::string& must_mention) {
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_EQ(r.out, "");
+  const std::vector<std::string> lines = Lines(r.err);
+  ASSERT_GE(lines.size(), 1u);
+  ASSERT_LE(lines.size(), 2u) << r.err;
+  EXPECT_EQ(lines[0].rfind("lowvis: ", 0), 0u) << lines[0];
+  EXPECT_TRUE(Contains(lines[0], must_mention)) << "'" << must_mention << "' not in: " << lines[0];
+  if (lines.size() == 2) {
+    EXPECT_EQ(lines[1], "Run 'lowvis --help' for usage.");
+  }
+}
+
+// Expects a run-time failure: exit 1, a one-line "lowvis: ..." message on
+// stderr that names `path`.
+void ExpectFailureNaming(const CliResult& r, const std::string& path) {
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  const std::vector<std::string> lines = Lines(r.err);
+  ASSERT_FALSE(lines.empty());
+  EXPECT_EQ(lines.back().rfind("lowvis: ", 0), 0u) << r.err;
+  EXPECT_TRUE(Contains(lines.back(), path)) << "'" << path << "' not in: " << r.err;
+}
+
+// ---------------------------------------------------------------------------
+
+TEST(Cli, HelpOfEveryCommandNamesItsOptions) {
+  TempDir dir;
+  const std::vector<std::pair<std::vector<std::string>, std::vector<std::string>>> cases = {
+      {{"--help"}, {"lines", "bench", "eval", "demo", "--version"}},
+      {{"lines", "--help"}, {"IMAGE", "--detector", "--json", "--draw", "--force", "elsed-nj",
+                             "edlines-ld"}},
+      {{"bench", "lines", "--help"}, {"--data", "--threads", "--reps", "--json", "--force"}},
+      {{"eval", "lines", "--help"}, {"--data", "--json", "--seed", "--force"}},
+      {{"demo", "--help"}, {"--samples", "--out", "--reps", "--force", kSamples}},
+  };
+  for (const auto& [args, words] : cases) {
+    const CliResult r = RunCli(args, dir);
+    EXPECT_EQ(r.exit_code, 0) << args[0] << ": " << r.err;
+    EXPECT_TRUE(Contains(r.out, "Usage: lowvis")) << r.out;
+    for (const std::string& w : words) {
+      EXPECT_TRUE(Contains(r.out, w)) << "'" << w << "' missing from help of " << args[0] << ":\n"
+                                      << r.out;
+    }
+  }
+  const CliResult v = RunCli({"--version"}, dir);
+  EXPECT_EQ(v.exit_code, 0);
+  EXPECT_TRUE(Contains(v.out, "lowvis ")) << v.out;
+}
+
+TEST(Cli, UsageErrorsExitTwoWithAOneLineMessage) {
+  TempDir dir;
+  const std::string image = WriteImage(dir, "r.png", RectangleImage());
+  ExpectUsageError(RunCli({}, dir), "subcommand");
+  ExpectUsageError(RunCli({"nosuch"}, dir), "nosuch");
+  ExpectUsageError(RunCli({"--nosuch"}, dir), "--nosuch");
+  ExpectUsageError(RunCli({"lines"}, dir), "IMAGE");
+  ExpectUsageError(RunCli({"lines", image, "--detector", "nosuch"}, dir), "nosuch");
+  ExpectUsageError(RunCli({"lines", image, "--detector"}, dir), "--detector");
+  ExpectUsageError(RunCli({"lines", image, "--frobnicate"}, dir), "--frobnicate");
+  ExpectUsageError(RunCli({"bench"}, dir), "subcommand");
+  ExpectUsageError(RunCli({"bench", "nosuch"}, dir), "nosuch");
+  ExpectUsageError(RunCli({"eval"}, dir), "subcommand");
+  ExpectUsageError(RunCli({"bench", "lines", "--reps", "0"}, dir), "--reps");
+  ExpectUsageError(RunCli({"bench", "lines", "--reps", "many"}, dir), "--reps");
+  ExpectUsageError(RunCli({"bench", "lines", "--threads", "-1"}, dir), "--threads");
+  ExpectUsageError(RunCli({"demo", "--reps", "0", "--out", dir / "d"}, dir), "--reps");
+  ExpectUsageError(RunCli({"demo", "extra"}, dir), "extra");
+  // A usage error writes nothing.
+  EXPECT_FALSE(fs::exists(dir / "d"));
+}
+
+TEST(Cli, MissingCorruptAndDirectoryInputsExitOneNamingThePath) {
+  TempDir dir;
+  const std::string missing = dir / "no_such_image.png";
+  CliResult r = RunCli({"lines", missing}, dir);
+  ExpectFailureNaming(r, missing);
+
+  const std::string corrupt = dir / "x.png";
+  WriteFile(corrupt, std::string("\x89PNG garbage, not an image \x01\x02\x03\xff", 36));
+  r = RunCli({"lines", corrupt}, dir);
+  ExpectFailureNaming(r, corrupt);
+
+  const std::string empty = dir / "empty.png";
+  WriteFile(empty, "");
+  ExpectFailureNaming(RunCli({"lines", empty}, dir), empty);
+
+  const std::string folder = dir / "folder.png";
+  fs::create_directories(folder);
+  r = RunCli({"lines", folder}, dir);
+  ExpectFailureNaming(r, folder);
+  EXPECT_TRUE(Contains(r.err, "directory")) << r.err;
+
+  // A bad second image fails the run before any JSON is written.
+  const std::string good = WriteImage(dir, "good.png", RectangleImage());
+  const std::string out = dir / "out.json";
+  ExpectFailureNaming(RunCli({"lines", good, missing, "--json", out}, dir), missing);
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(Cli, LinesJsonSchemaForEveryDetector) {
+  TempDir dir;
+  const cv::Mat image = RectangleImage();
+  const std::string path = WriteImage(dir, "rect.png", image);
+  for (const std::string& name : kDetectors) {
+    const std::string out = dir / ("out_" + name + ".json");
+    const CliResult r = RunCli({"lines", path, "--detector", name, "--json", out}, dir);
+    ASSERT_EQ(r.exit_code, 0) << name << ": " << r.err;
+    // The human-readable line goes to stdout when the JSON goes to a file.
+    EXPECT_TRUE(Contains(r.out, path)) << r.out;
+    EXPECT_TRUE(Contains(r.out, "segments")) << r.out;
+    json doc;
+    ASSERT_NO_THROW(doc = json::parse(ReadFile(out))) << name;
+    ASSERT_TRUE(doc.is_object());
+    std::vector<std::string> keys;
+    for (const auto& item : doc.items()) keys.push_back(item.key());
+    EXPECT_EQ(keys, (std::vector<std::string>{"detector", "images"})) << name;
+    EXPECT_EQ(doc["detector"], name);
+    ASSERT_TRUE(doc["images"].is_array());
+    ASSERT_EQ(doc["images"].size(), 1u) << name;
+    const json& im = doc["images"][0];
+    keys.clear();
+    for (const auto& item : im.items()) keys.push_back(item.key());
+    EXPECT_EQ(keys, (std::vector<std::string>{"height", "ms", "path", "segments", "width"})) << name;
+    EXPECT_EQ(im["path"], path);
+    EXPECT_EQ(im["width"], image.cols);
+    EXPECT_EQ(im["height"], image.rows);
+    ASSERT_TRUE(im["ms"].is_number()) << name;
+    EXPECT_GE(im["ms"].get<double>(), 0.0);
+    EXPECT_TRUE(std::isfinite(im["ms"].get<double>()));
+    ASSERT_TRUE(im["segments"].is_array()) << name;
+    EXPECT_GE(im["segments"].size(), 4u) << name << " found too few segments on the rectangle";
+    for (const json& s : im["segments"]) {
+      ASSERT_TRUE(s.is_array()) << name;
+      ASSERT_EQ(s.size(), 5u) << name;
+      for (const json& v : s) {
+        ASSERT_TRUE(v.is_number()) << name << ": " << s.dump();
+        ASSERT_TRUE(std::isfinite(v.get<double>())) << name << ": " << s.dump();
+      }
+      for (const int i : {0, 2}) {
+        EXPECT_GE(s[i].get<double>(), -1.0) << name << ": " << s.dump();
+        EXPECT_LE(s[i].get<double>(), image.cols) << name << ": " << s.dump();
+        EXPECT_GE(s[i + 1].get<double>(), -1.0) << name << ": " << s.dump();
+        EXPECT_LE(s[i + 1].get<double>(), image.rows) << name << ": " << s.dump();
+      }
+    }
+  }
+}
+
+// Distance of point (x, y) from the infinite line through a and b.
+double DistanceToLine(double x, double y, const cv::Point2f& a, const cv::Point2f& b) {
+  const double dx = b.x - a.x, dy = b.y - a.y;
+  return std::abs((x - a.x) * dy - (y - a.y) * dx) / std::hypot(dx, dy);
+}
+
+TEST(Cli, ElsedFindsTheFourSidesOfARotatedRectangle) {
+  TempDir dir;
+  std::vector<cv::Point2f> corners;
+  const std::string path = WriteImage(dir, "rect.png", RectangleImage(&corners));
+  for (const std::string& name : {std::string("elsed"), std::string("elsed-nj")}) {
+    const json segments = OnlySegments(LinesJson(dir, path, {"--detector", name}));
+    ASSERT_TRUE(segments.is_array()) << name;
+    int long_segments = 0;
+    for (const json& s : segments) {
+      if (std::hypot(s[2].get<double>() - s[0].get<double>(),
+                     s[3].get<double>() - s[1].get<double>()) > 20) {
+        ++long_segments;
+      }
+    }
+    EXPECT_GE(long_segments, 4) << name;
+    // Each side is covered by a segment longer than 20 px lying on it (both
+    // endpoints within 1 px of the side's line).
+    for (int k = 0; k < 4; ++k) {
+      const cv::Point2f a = corners[k], b = corners[(k + 1) % 4];
+      double best = 0;
+      for (const json& s : segments) {
+        const double x0 = s[0], y0 = s[1], x1 = s[2], y1 = s[3];
+        if (DistanceToLine(x0, y0, a, b) > 1.0 || DistanceToLine(x1, y1, a, b) > 1.0) continue;
+        best = std::max(best, std::hypot(x1 - x0, y1 - y0));
+      }
+      EXPECT_GT(best, 20.0) << name << ": side " << k << " (" << a << " - " << b
+                            << ", length " << cv::norm(b - a) << ") not found";
+    }
+  }
+}
+
+TEST(Cli, JsonToStdoutIsOnlyJson) {
+  TempDir dir;
+  const std::string path = WriteImage(dir, "rect.png", RectangleImage());
+  const CliResult r = RunCli({"lines", path, "--json", "-"}, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  json doc;
+  ASSERT_NO_THROW(doc = json::parse(r.out)) << r.out;
+  EXPECT_EQ(doc["detector"], "elsed");
+  EXPECT_EQ(doc["images"].size(), 1u);
+  // The human-readable line moved to stderr; no file named "-" was written.
+  EXPECT_TRUE(Contains(r.err, path)) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "-"));
+  // Two images give two entries, in order.
+  const std::string other = WriteImage(dir, "colour.png", ColourImage());
+  const json two = LinesJson(dir, path, {other});
+  ASSERT_EQ(two["images"].size(), 2u);
+  EXPECT_EQ(two["images"][0]["path"], path);
+  EXPECT_EQ(two["images"][1]["path"], other);
+}
+
+// OpenCV's line_descriptor prints "Edge drawing Error: lines not found" to
+// std::cout on an image without lines; stdout must still be pure JSON.
+TEST(Cli, JsonToStdoutStaysValidWhenOpenCvPrintsDiagnostics) {
+  TempDir dir;
+  const std::string blank = WriteImage(dir, "blank.png", cv::Mat(64, 64, CV_8UC1, cv::Scalar(90)));
+  for (const std::string& name : kDetectors) {
+    const CliResult r = RunCli({"lines", blank, "--detector", name, "--json", "-"}, dir);
+    ASSERT_EQ(r.exit_code, 0) << name << ": " << r.err;
+    json doc;
+    ASSERT_NO_THROW(doc = json::parse(r.out)) << name << ": stdout is not JSON:\n" << r.out;
+    EXPECT_TRUE(OnlySegments(doc).empty()) << name;
+  }
+}
+
+TEST(Cli, DrawWritesAnOverlayOfTheInputSize) {
+  TempDir dir;
+  const cv::Mat image = RectangleImage();
+  const std::string path = WriteImage(dir, "scene.png", image);
+  const std::string draw = dir / "drawn/sub";  // created with its parents
+  CliResult r = RunCli({"lines", path, "--draw", draw}, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string file = (fs::path(draw) / "scene_elsed.png").string();
+  ASSERT_TRUE(fs::exists(file)) << r.out;
+  EXPECT_TRUE(Contains(r.out, file)) << r.out;
+  const cv::Mat drawn = cv::imread(file, cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(drawn.empty());
+  EXPECT_EQ(drawn.size(), image.size());
+  EXPECT_EQ(drawn.type(), CV_8UC3);
+  // Segments are drawn in colour over a dimmed gray copy.
+  std::vector<cv::Mat> ch;
+  cv::split(drawn, ch);
+  EXPECT_GT(cv::norm(ch[0], ch[2], cv::NORM_INF), 50) << "no coloured segments drawn";
+  // The detector name is part of the file name; drawing refuses to overwrite.
+  r = RunCli({"lines", path, "--draw", draw, "--detector", "lsd"}, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(fs::path(draw) / "scene_lsd.png"));
+  const std::string before = ReadFile(file);
+  r = RunCli({"lines", path, "--draw", draw}, dir);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(Contains(r.err, "--force")) << r.err;
+  EXPECT_EQ(ReadFile(file), before);
+  EXPECT_EQ(RunCli({"lines", path, "--draw", draw, "--force"}, dir).exit_code, 0);
+  // --draw naming an existing file fails.
+  ExpectFailureNaming(RunCli({"lines", path, "--draw", path}, dir), path);
+}
+
+TEST(Cli, ExistingOutputIsOnlyReplacedWithForce) {
+  TempDir dir;
+  const std::string path = WriteImage(dir, "rect.png", RectangleImage());
+  const std::string out = dir / "out.json";
+  ASSERT_EQ(RunCli({"lines", path, "--json", out}, dir).exit_code, 0);
+  ASSERT_NO_THROW(json::parse(ReadFile(out)));
+  WriteFile(out, "precious\n");
+  CliResult r = RunCli({"lines", path, "--json", out}, dir);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(Contains(r.err, "--force")) << r.err;
+  EXPECT_TRUE(Contains(r.err, out)) << r.err;
+  EXPECT_EQ(ReadFile(out), "precious\n");
+  r = RunCli({"lines", path, "--json", out, "--force"}, dir);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  json doc;
+  ASSERT_NO_THROW(doc = json::parse(ReadFile(out)));
+  EXPECT_EQ(doc["detector"], "elsed");
+  // Written through a temporary file that does not stay behind.
+  for (const auto& e : fs::directory_iterator(dir.path())) {
+    EXPECT_FALSE(Contains(e.path().filename().string(), "tmp")) << e.path();
+  }
+  // A JSON path in a new folder creates it.
+  const std::string nested = dir / "a/b/out.json";
+  EXPECT_EQ(RunCli({"lines", path, "--json", nested}, dir).exit_code, 0);
+  EXPECT_NO_THROW(json::parse(ReadFile(nested)));
+}
+
+// The CLI reads every image with cv::IMREAD_COLOR: colour images are converted
+// to gray by the detector (BGR2GRAY) and 16-bit images are reduced to their
+// high byte, so a 16-bit image v*257 (+ any low byte) gives the segments of v.
+TEST(Cli, ColourAnd16BitInputs) {
+  TempDir dir;
+  const cv::Mat colour = ColourImage();
+  cv::Mat gray;
+  cv::cvtColor(colour, gray, cv::COLOR_BGR2GRAY);
+  const std::string colour_png = WriteImage(dir, "colour.png", colour);
+  const std::string gray_png = WriteImage(dir, "gray.png", gray);
+  cv::Mat bgra;
+  cv::cvtColor(colour, bgra, cv::COLOR_BGR2BGRA);
+  const std::string bgra_png = WriteImage(dir, "bgra.png", bgra);
+  cv::Mat wide;
+  gray.convertTo(wide, CV_16U, 257.0);
+  const std::string wide_png = WriteImage(dir, "wide.png", wide);
+  cv::Mat noisy_low(gray.size(), CV_16UC1);
+  cv::RNG rng(5);
+  for (int y = 0; y < gray.rows; ++y) {
+    for (int x = 0; x < gray.cols; ++x) {
+      noisy_low.at<uint16_t>(y, x) =
+          static_cast<uint16_t>(gray.at<uint8_t>(y, x) * 256 + rng.uniform(0, 256));
+    }
+  }
+  const std::string noisy_png = WriteImage(dir, "wide_noisy_low_byte.png", noisy_low);
+  ASSERT_EQ(cv::imread(wide_png, cv::IMREAD_UNCHANGED).type(), CV_16UC1);
+  ASSERT_EQ(cv::imread(bgra_png, cv::IMREAD_UNCHANGED).type(), CV_8UC4);
+
+  for (const std::string& name : {std::string("elsed"), std::string("lsd")}) {
+    const json reference = OnlySegments(LinesJson(dir, gray_png, {"--detector", name}));
+    ASSERT_TRUE(reference.is_array());
+    ASSERT_GE(reference.size(), 4u) << name;
+    for (const std::string& input : {colour_png, bgra_png, wide_png, noisy_png}) {
+      const json doc = LinesJson(dir, input, {"--detector", name});
+      ASSERT_TRUE(doc.is_object()) << input;
+      EXPECT_EQ(doc["images"][0]["width"], gray.cols);
+      EXPECT_EQ(doc["images"][0]["height"], gray.rows);
+      const json segments = OnlySegments(doc);
+      EXPECT_EQ(segments.size(), reference.size()) << name << " " << input;
+      EXPECT_EQ(segments.dump(), reference.dump()) << name << " " << input;
+    }
+  }
+}
+
+TEST(Cli, RepeatedRunsGiveIdenticalSegments) {
+  TempDir dir;
+  const std::string path = WriteImage(dir, "colour.png", ColourImage());
+  for (const std::string& name : kDetectors) {
+    const json first = OnlySegments(LinesJson(dir, path, {"--detector", name}));
+    const json second = OnlySegments(LinesJson(dir, path, {"--detector", name}));
+    ASSERT_TRUE(first.is_array()) << name;
+    EXPECT_FALSE(first.empty()) << name;
+    EXPECT_EQ(first.dump(), second.dump()) << name;
+  }
+}
+
+TEST(Cli, DataCommandsNameAMissingDatasetFolder) {
+  TempDir dir;
+  const std::string root = dir / "no_data_here";
+  for (const std::vector<std::string>& cmd :
+       {std::vector<std::string>{"bench", "lines", "--reps", "1"},
+        std::vector<std::string>{"eval", "lines"}}) {
+    std::vector<std::string> args = cmd;
+    args.insert(args.end(), {"--data", root, "--json", dir / "out.json"});
+    CliResult r = RunCli(args, dir);
+    ExpectFailureNaming(r, root + "/yorkurban");
+    EXPECT_TRUE(Contains(r.err, "LOWVIS_DATA")) << r.err;
+    EXPECT_FALSE(fs::exists(dir / "out.json"));
+    // The same through the environment.
+    r = RunCli(cmd, dir, "LOWVIS_DATA=" + ShellQuote(root));
+    ExpectFailureNaming(r, root + "/yorkurban");
+  }
+}
+
+// The dataset root the CLI uses by default: $LOWVIS_DATA, else
+// <source>/../shared/data (as lowvis::DataRoot()).
+std::string DataRoot() {
+  const char* env = std::getenv("LOWVIS_DATA");
+  if (env != nullptr && env[0] != '\0') return env;
+  return (fs::path(LOWVIS_SOURCE_DIR) / ".." / "shared" / "data").lexically_normal().string();
+}
+
+// ~30 s on a 2-core machine: every detector on the 51 YorkUrban images plus
+// the repeatability pairs.
+TEST(Cli, EvalLinesJsonToStdout) {
+  const std::string york = (fs::path(DataRoot()) / "yorkurban").string();
+  if (!fs::is_directory(york)) GTEST_SKIP() << york << " is absent (set LOWVIS_DATA)";
+  TempDir dir;
+  const CliResult r = RunCli({"eval", "lines", "--json", "-"}, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  json doc;
+  ASSERT_NO_THROW(doc = json::parse(r.out)) << "stdout is not JSON:\n" << r.out.substr(0, 2000);
+  EXPECT_EQ(doc["command"], "lowvis eval lines");
+  ASSERT_TRUE(doc["results"].is_array());
+  ASSERT_EQ(doc["results"].size(), kDetectors.size());
+  for (size_t i = 0; i < kDetectors.size(); ++i) {
+    const json& e = doc["results"][i];
+    EXPECT_EQ(e["detector"], kDetectors[i]);
+    for (const char* key : {"precision", "recall", "f_score", "iou"}) {
+      ASSERT_TRUE(e["yorkurban"].contains(key)) << e["yorkurban"].dump();
+      const double v = e["yorkurban"][key];
+      EXPECT_GT(v, 0.05) << kDetectors[i] << " " << key;
+      EXPECT_LE(v, 1.0) << kDetectors[i] << " " << key;
+    }
+    ASSERT_TRUE(e.contains("repeatability"));
+    EXPECT_TRUE(e["repeatability"].contains("yorkurban-synthetic")) << e["repeatability"].dump();
+  }
+  // The tables went to stderr.
+  EXPECT_TRUE(Contains(r.err, "| detector")) << r.err.substr(0, 2000);
+}
+
+TEST(Cli, DemoWritesDrawingsAndRefusesToOverwrite) {
+  if (!fs::is_directory(kSamples)) GTEST_SKIP() << kSamples << " is absent (apt install opencv-doc)";
+  TempDir dir;
+  const std::string out = dir / "demo";
+  CliResult r = RunCli({"demo", "--out", out, "--reps", "1"}, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(Contains(r.out, "| image")) << r.out;
+  EXPECT_TRUE(Contains(r.out, "| building.jpg")) << r.out;
+  EXPECT_TRUE(Contains(r.out, "ELSED segments")) << r.out;
+  const fs::path building = fs::path(out) / "building_elsed.png";
+  ASSERT_TRUE(fs::exists(building));
+  const cv::Mat drawn = cv::imread(building.string());
+  const cv::Mat source = cv::imread((fs::path(kSamples) / "building.jpg").string());
+  ASSERT_FALSE(drawn.empty());
+  EXPECT_EQ(drawn.size(), source.size());
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(out)) {
+    EXPECT_EQ(e.path().extension(), ".png") << e.path();
+    ++files;
+  }
+  EXPECT_EQ(files, 9);
+
+  const std::string before = ReadFile(building);
+  const auto mtime = fs::last_write_time(building);
+  r = RunCli({"demo", "--out", out, "--reps", "1"}, dir);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(Contains(r.err, "--force")) << r.err;
+  EXPECT_TRUE(Contains(r.err, building.string())) << r.err;
+  EXPECT_EQ(ReadFile(building), before);
+  EXPECT_EQ(fs::last_write_time(building), mtime);
+
+  // A missing samples folder names the missing image.
+  const std::string nowhere = dir / "no_samples";
+  ExpectFailureNaming(RunCli({"demo", "--samples", nowhere, "--out", dir / "d2", "--reps", "1"}, dir),
+                      nowhere);
+}
+
+}  // namespace

@@ -33,6 +33,8 @@ int RunBenchLines(const BenchArgs& args) {
   // Our code and OpenCV's run single-threaded inside a call; parallelism is
   // over images, so OpenCV's own pool is switched off for a fair comparison.
   cv::setNumThreads(1);
+  // With "--json -" the report and library diagnostics go to stderr.
+  StdoutToStderr to_stderr(args.json == "-");
   const std::string york = RequireDataset("yorkurban", args.data);
   const YorkUrbanDataset dataset = LoadYorkUrban(york);
   std::vector<cv::Mat> base, upscaled;
@@ -98,6 +100,7 @@ int RunBenchLines(const BenchArgs& args) {
             << args.reps << " runs (after one warm-up); speed-up = LSD median / detector median "
             << "at the same size and thread count.\n"
             << "Reproduce: " << command << "\n";
+  to_stderr.Restore();
   if (!args.json.empty()) {
     WriteJsonOutput(args.json, {{"command", command}, {"results", results}}, args.force);
   }

@@ -25,6 +25,7 @@ struct DemoArgs {
 };
 
 int RunDemo(const DemoArgs& args) {
+  if (args.reps < 1) throw UsageError("--reps: expected >= 1, got " + std::to_string(args.reps));
   cv::setNumThreads(1);
   const std::vector<std::string> files = {"building.jpg", "graf1.png",    "graf3.png", "leuvenA.jpg",
                                           "leuvenB.jpg",  "aero1.jpg",    "aero3.jpg", "box.png",

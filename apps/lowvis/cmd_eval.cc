@@ -28,6 +28,8 @@ struct EvalArgs {
 
 int RunEvalLines(const EvalArgs& args) {
   cv::setNumThreads(1);
+  // With "--json -" the report and library diagnostics go to stderr.
+  StdoutToStderr to_stderr(args.json == "-");
   const std::string york = RequireDataset("yorkurban", args.data);
   const YorkUrbanDataset dataset = LoadYorkUrban(york);
   std::vector<cv::Mat> images;
@@ -56,6 +58,12 @@ int RunEvalLines(const EvalArgs& args) {
   }
   MarkdownTable rep(rep_header);
   MarkdownTable rep_orth(rep_header);
+  std::vector<std::string> len_header = {"detector"};
+  for (const auto& [set, pairs] : pair_sets) {
+    len_header.push_back(set + " Rep-3");
+    len_header.push_back(set + " Rep-5");
+  }
+  MarkdownTable rep_len(len_header);
   nlohmann::json results = nlohmann::json::array();
   for (const std::string& name : LineDetectorNames()) {
     std::cerr << "eval lines: " << name << "\n";
@@ -73,7 +81,7 @@ int RunEvalLines(const EvalArgs& args) {
                 FormatDouble(mean.f_score, 3), FormatDouble(mean.iou, 3),
                 FormatDouble(count / static_cast<double>(images.size()), 1)});
     nlohmann::json entry = {{"detector", name}, {"yorkurban", ToJson(mean)}};
-    std::vector<std::string> row = {name}, row_orth = {name};
+    std::vector<std::string> row = {name}, row_orth = {name}, row_len = {name};
     for (const auto& [set, pairs] : pair_sets) {
       const RepeatabilityScores r = EvaluateRepeatability(*detector, pairs);
       entry["repeatability"][set] = ToJson(r);
@@ -84,9 +92,12 @@ int RunEvalLines(const EvalArgs& args) {
       row_orth.push_back(FormatDouble(r.repeatability_orthogonal[0], 3));
       row_orth.push_back(FormatDouble(r.repeatability_orthogonal[1], 3));
       row_orth.push_back(FormatDouble(r.localization_error_orthogonal[1], 2));
+      row_len.push_back(FormatDouble(r.repeatability_length[0], 3));
+      row_len.push_back(FormatDouble(r.repeatability_length[1], 3));
     }
     rep.AddRow(row);
     rep_orth.AddRow(row_orth);
+    rep_len.AddRow(row_len);
     results.push_back(std::move(entry));
   }
   std::string command = "lowvis eval lines";
@@ -96,7 +107,10 @@ int RunEvalLines(const EvalArgs& args) {
             << " images), length-weighted, 1 px / 5 deg / 75 % coverage\n\n"
             << acc.ToString() << "\n### Repeatability, structural distance (eps 3 and 5 px)\n\n"
             << rep.ToString() << "\n### Repeatability, orthogonal distance with overlap\n\n"
-            << rep_orth.ToString() << "\nReproduce: " << command << "\n";
+            << rep_orth.ToString()
+            << "\n### Repeatability, length-based (ELSED paper, Sec. 4): covered length / total length\n\n"
+            << rep_len.ToString() << "\nReproduce: " << command << "\n";
+  to_stderr.Restore();
   if (!args.json.empty()) {
     WriteJsonOutput(args.json, {{"command", command}, {"results", results}}, args.force);
   }

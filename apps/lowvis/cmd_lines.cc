@@ -27,8 +27,10 @@ int RunLines(const LinesArgs& args) {
   nlohmann::json out;
   out["detector"] = args.detector;
   out["images"] = nlohmann::json::array();
-  // Human-readable lines go to stderr when the JSON takes stdout.
-  std::ostream& log = args.json == "-" ? std::cerr : std::cout;
+  // Human-readable lines (and library diagnostics) go to stderr when the JSON
+  // takes stdout.
+  StdoutToStderr to_stderr(args.json == "-");
+  std::ostream& log = std::cout;
   if (!args.draw.empty()) EnsureDirectory(args.draw);
   Segments segments;
   for (const std::string& path : args.images) {
@@ -54,6 +56,7 @@ int RunLines(const LinesArgs& args) {
       log << "  drawn: " << file << "\n";
     }
   }
+  to_stderr.Restore();
   if (!args.json.empty()) WriteJsonOutput(args.json, out, args.force);
   return kExitOk;
 }

@@ -1,6 +1,8 @@
 // lowvis command-line tool: parses arguments and dispatches to a command.
 // Exit codes: 0 success, 1 data or run-time failure, 2 usage error.
 #include <iostream>
+#include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -23,7 +25,14 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
-    std::cerr << "lowvis: " << e.what() << "\nRun 'lowvis --help' for usage.\n";
+    std::string message = e.what();
+    // CLI11 checks for a missing subcommand before unexpected arguments, so a
+    // misspelt subcommand would be reported as "A subcommand is required".
+    const std::vector<std::string> extras = app.remaining(true);
+    if (dynamic_cast<const CLI::RequiredError*>(&e) != nullptr && !extras.empty()) {
+      message = "unknown subcommand or argument '" + extras.front() + "'";
+    }
+    std::cerr << "lowvis: " << message << "\nRun 'lowvis --help' for usage.\n";
     return kExitUsage;
   }
   try {

@@ -25,7 +25,7 @@ void FromVec4f(const std::vector<cv::Vec4f>& lines, float offset, Segments* segm
 
 class LsdDetector : public LineDetector {
  public:
-  LsdDetector() : lsd_(cv::createLineSegmentDetector(cv::LSD_REFINE_STD)) {}
+  LsdDetector() : lsd_(cv::createLineSegmentDetector(cv::LSD_REFINE_STD, kScale)) {}
   std::string Name() const override { return "lsd"; }
   void Detect(const cv::Mat& image, Segments* segments) override {
     segments->clear();
@@ -33,11 +33,16 @@ class LsdDetector : public LineDetector {
     if (gray.cols < 2 || gray.rows < 2) return;
     lines_.clear();
     lsd_->detect(gray, lines_);
-    // LSD reports coordinates with the origin at the top-left pixel corner.
-    FromVec4f(lines_, -0.5f, segments);
+    // OpenCV's LSD adds 0.5 to the indices of its 2x2 gradients (pixel centres
+    // of the image it analyses) and then divides by its scale, ignoring that
+    // resize() maps pixel centres as x_src = (x_dst + 0.5) / scale - 0.5. Its
+    // output is therefore x_src - (0.5 / scale - 0.5): -0.125 px at the default
+    // scale 0.8 (measured on synthetic step edges: -0.05 to -0.18 px).
+    FromVec4f(lines_, 0.5f / kScale - 0.5f, segments);
   }
 
  private:
+  static constexpr float kScale = 0.8f;  // OpenCV's default LSD scale
   cv::Ptr<cv::LineSegmentDetector> lsd_;
   std::vector<cv::Vec4f> lines_;
 };
@@ -49,7 +54,8 @@ class FldDetector : public LineDetector {
   void Detect(const cv::Mat& image, Segments* segments) override {
     segments->clear();
     const cv::Mat gray = ToGray8(image, "image");
-    if (gray.cols < 3 || gray.rows < 3) return;
+    // ximgproc's FLD throws (cv::Exception, a bad Mat range) when a side is 3-5 px.
+    if (gray.cols < 6 || gray.rows < 6) return;
     lines_.clear();
     fld_->detect(gray, lines_);
     FromVec4f(lines_, 0.f, segments);

@@ -12,7 +12,7 @@
 namespace lowvis {
 
 // OpenCV's LSD (cv::createLineSegmentDetector, LSD_REFINE_STD, defaults).
-// Endpoints are shifted by -0.5 px to lowvis's pixel-centre convention.
+// Endpoints are converted to lowvis's pixel-centre convention (+0.125 px).
 std::unique_ptr<LineDetector> CreateOpenCvLsd();
 
 // ximgproc's FastLineDetector (FLD) with its defaults.

@@ -2,6 +2,7 @@
 // the detector registry (names, creation, input contract, coordinate convention).
 #include "lowvis/baselines/line_baselines.h"
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <stdexcept>
@@ -189,43 +190,88 @@ const Segment* LongestAligned(const Segments& segments, bool vertical, float min
   return best;
 }
 
-// A step edge between pixel centres 100 and 101 (x = 100.5) in a 201x161 image:
-// lowvis puts pixel centres at integer coordinates, so every detector must
-// report the edge at x = 100.5 (LSD natively reports pixel-corner coordinates,
-// 0.5 px more; the baseline wrapper corrects that).
-TEST(LineBaselines, VerticalStepEdgeIsAtPixelCentreConvention) {
+// A 201x161 image with a straight step edge at x = `edge` (or y = `edge`),
+// pixels blended by their area coverage: pixel centres are at integer
+// coordinates, so pixel i covers [i - 0.5, i + 0.5].
+cv::Mat StepEdge(double edge, bool vertical, bool dark_first) {
+  const uint8_t dark = 30, bright = 220;
+  cv::Mat image(161, 201, CV_8UC1);
+  for (int y = 0; y < image.rows; ++y) {
+    for (int x = 0; x < image.cols; ++x) {
+      const double c = vertical ? x : y;
+      const double after = std::clamp(c + 0.5 - edge, 0.0, 1.0);  // part beyond the edge
+      const double v = dark_first ? dark + (bright - dark) * after : bright - (bright - dark) * after;
+      image.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(v);
+    }
+  }
+  return image;
+}
+
+// The detectors that locate an edge at the pixel of maximal gradient (no
+// sub-pixel refinement); LSD refines to sub-pixel positions.
+bool IsPixelAccurate(const std::string& name) { return name != "lsd"; }
+
+// A step edge between pixel centres 100 and 101 (x = 100.5) in a 201x161 image.
+// lowvis puts pixel centres at integer coordinates, so the edge is at 100.5.
+// Pixel-accurate detectors see equal gradients on columns 100 and 101 and must
+// report one of them exactly; LSD must be within 0.25 px of 100.5.
+TEST(LineBaselines, VerticalStepEdgeBetweenPixelCentres) {
   for (const bool dark_left : {true, false}) {
-    cv::Mat image(161, 201, CV_8UC1, cv::Scalar(dark_left ? 30 : 220));
-    image.colRange(101, 201).setTo(dark_left ? 220 : 30);
+    const cv::Mat image = StepEdge(100.5, /*vertical=*/true, dark_left);
+    ASSERT_EQ(image.at<uint8_t>(80, 100), dark_left ? 30 : 220);
+    ASSERT_EQ(image.at<uint8_t>(80, 101), dark_left ? 220 : 30);
     for (const std::string& name : LineDetectorNames()) {
       const Segments segments = CreateLineDetector(name)->Detect(image);
       ExpectValidSegments(segments, image.size(), name);
       const Segment* s = LongestAligned(segments, /*vertical=*/true, 100.f);
+      if (name == "edlines-ld") {
+        // line_descriptor's EDLines tests anchors on every 2nd column and needs
+        // a strict gradient maximum: the tie between columns 100 and 101 gives
+        // no anchor, so this edge is not found (its position at 100.75 is
+        // checked in SubPixelStepEdges).
+        std::cout << "[ note     ] edlines-ld: " << segments.size()
+                  << " segments on the x = 100.5 step (known: tie gives no anchor)\n";
+        continue;
+      }
       ASSERT_NE(s, nullptr) << name << ": no vertical segment longer than 100 px among "
                             << segments.size();
       const float mean_x = 0.5f * (s->x0 + s->x1);
       std::cout << "[ measured ] " << name << (dark_left ? " dark-left" : " bright-left")
-                << " vertical step: mean x = " << mean_x << " (offset " << mean_x - 100.5f
-                << " px), length " << s->Length() << "\n";
+                << " step at x = 100.5: mean x = " << mean_x << ", length " << s->Length() << "\n";
       EXPECT_NEAR(mean_x, 100.5f, 1.f) << name;
+      if (IsPixelAccurate(name)) {
+        EXPECT_NEAR(std::abs(mean_x - 100.5f), 0.5f, 0.01f) << name << ": mean x " << mean_x;
+      } else {
+        EXPECT_NEAR(mean_x, 100.5f, 0.25f) << name;
+      }
     }
   }
 }
 
-// The same for a horizontal step between rows 80 and 81 (y = 80.5).
-TEST(LineBaselines, HorizontalStepEdgeIsAtPixelCentreConvention) {
-  cv::Mat image(161, 201, CV_8UC1, cv::Scalar(30));
-  image.rowRange(81, 161).setTo(220);
-  for (const std::string& name : LineDetectorNames()) {
-    const Segments segments = CreateLineDetector(name)->Detect(image);
-    ExpectValidSegments(segments, image.size(), name);
-    const Segment* s = LongestAligned(segments, /*vertical=*/false, 100.f);
-    ASSERT_NE(s, nullptr) << name << ": no horizontal segment longer than 100 px among "
-                          << segments.size();
-    const float mean_y = 0.5f * (s->y0 + s->y1);
-    std::cout << "[ measured ] " << name << " horizontal step: mean y = " << mean_y << " (offset "
-              << mean_y - 80.5f << " px), length " << s->Length() << "\n";
-    EXPECT_NEAR(mean_y, 80.5f, 1.f) << name;
+// Anti-aliased edges whose gradient maximum is on pixel 101 (edge at 100.75,
+// 101 and 101.25), vertical and horizontal: pixel-accurate detectors report
+// exactly 101, LSD the sub-pixel position within 0.2 px (OpenCV's raw LSD
+// output is ~0.125 px low at its default scale; the wrapper corrects that).
+TEST(LineBaselines, SubPixelStepEdges) {
+  for (const bool vertical : {true, false}) {
+    for (const double edge : {100.75, 101.0, 101.25}) {
+      const cv::Mat image = StepEdge(edge, vertical, /*dark_first=*/true);
+      for (const std::string& name : LineDetectorNames()) {
+        const Segments segments = CreateLineDetector(name)->Detect(image);
+        ExpectValidSegments(segments, image.size(), name);
+        const Segment* s = LongestAligned(segments, vertical, 100.f);
+        ASSERT_NE(s, nullptr) << name << ": no segment longer than 100 px for the edge at " << edge
+                              << (vertical ? " (vertical)" : " (horizontal)");
+        const float mean = vertical ? 0.5f * (s->x0 + s->x1) : 0.5f * (s->y0 + s->y1);
+        std::cout << "[ measured ] " << name << (vertical ? " vertical" : " horizontal")
+                  << " edge at " << edge << ": " << mean << " (offset " << mean - edge << ")\n";
+        if (IsPixelAccurate(name)) {
+          EXPECT_NEAR(mean, 101.f, 0.02f) << name << " edge at " << edge;
+        } else {
+          EXPECT_NEAR(mean, edge, 0.2) << name << " edge at " << edge;
+        }
+      }
+    }
   }
 }
 

@@ -305,6 +305,12 @@ double OrthogonalDistance(const Segment& l1, const Segment& l2) {
   return 0.25 * (Across(b, a.a) + Across(b, a.b) + Across(a, b.a) + Across(a, b.b));
 }
 
+double LengthRepeatability(const std::vector<Segment>& warped1,
+                           const std::vector<Segment>& visible2,
+                           const std::vector<Segment>& warped2,
+                           const std::vector<Segment>& visible1,
+                           double eps);
+
 RepeatabilityScores LineRepeatability(const std::vector<Segment>& s1, cv::Size size1,
                                       const std::vector<Segment>& s2, cv::Size size2,
                                       const cv::Matx33d& H_1to2,
@@ -348,8 +354,68 @@ RepeatabilityScores LineRepeatability(const std::vector<Segment>& s1, cv::Size s
     r.repeatability_orthogonal.push_back(rep);
     r.localization_error_orthogonal.push_back(le);
     r.num_repeated_orthogonal.push_back(count);
+    r.repeatability_length.push_back(LengthRepeatability(warped1, visible2, warped2, visible1, eps));
   }
   return r;
+}
+
+namespace {
+
+// Length of `a` covered by the projections of the segments of `others` that
+// lie within 5 degrees and `eps` px (both endpoints) of a's line.
+double CoveredLength(const Segment& a, const std::vector<Segment>& others, double eps) {
+  const double dx = a.x1 - a.x0, dy = a.y1 - a.y0;
+  const double len = std::hypot(dx, dy);
+  if (!(len > 0)) return 0;
+  const double ux = dx / len, uy = dy / len;
+  const double cos_max = std::cos(5.0 * M_PI / 180.0);
+  std::vector<std::pair<double, double>> intervals;
+  for (const Segment& b : others) {
+    const double bx = b.x1 - b.x0, by = b.y1 - b.y0;
+    const double bl = std::hypot(bx, by);
+    if (!(bl > 0) || std::abs(ux * bx + uy * by) / bl < cos_max) continue;
+    const double d0 = std::abs(-uy * (b.x0 - a.x0) + ux * (b.y0 - a.y0));
+    const double d1 = std::abs(-uy * (b.x1 - a.x0) + ux * (b.y1 - a.y0));
+    if (d0 > eps || d1 > eps) continue;
+    double t0 = ux * (b.x0 - a.x0) + uy * (b.y0 - a.y0);
+    double t1 = ux * (b.x1 - a.x0) + uy * (b.y1 - a.y0);
+    if (t0 > t1) std::swap(t0, t1);
+    t0 = std::max(t0, 0.0);
+    t1 = std::min(t1, len);
+    if (t1 > t0) intervals.emplace_back(t0, t1);
+  }
+  std::sort(intervals.begin(), intervals.end());
+  double covered = 0, start = 0, end = -1;
+  for (const auto& [lo, hi] : intervals) {
+    if (lo > end) {
+      if (end > start) covered += end - start;
+      start = lo;
+      end = hi;
+    } else {
+      end = std::max(end, hi);
+    }
+  }
+  if (end > start) covered += end - start;
+  return covered;
+}
+
+}  // namespace
+
+double LengthRepeatability(const std::vector<Segment>& warped1,
+                           const std::vector<Segment>& visible2,
+                           const std::vector<Segment>& warped2,
+                           const std::vector<Segment>& visible1,
+                           double eps) {
+  double covered = 0, total = 0;
+  for (const Segment& a : warped1) {
+    covered += CoveredLength(a, visible2, eps);
+    total += a.Length();
+  }
+  for (const Segment& b : warped2) {
+    covered += CoveredLength(b, visible1, eps);
+    total += b.Length();
+  }
+  return total > 0 ? covered / total : 0;
 }
 
 RepeatabilityScores MeanRepeatability(const std::vector<RepeatabilityScores>& per_pair) {
@@ -363,6 +429,7 @@ RepeatabilityScores MeanRepeatability(const std::vector<RepeatabilityScores>& pe
   m.localization_error_orthogonal.assign(k, 0.0);
   m.num_repeated_structural.assign(k, 0);
   m.num_repeated_orthogonal.assign(k, 0);
+  m.repeatability_length.assign(k, 0.0);
   std::vector<int> le_pairs_s(k, 0), le_pairs_o(k, 0);
   for (size_t p = 0; p < per_pair.size(); ++p) {
     const RepeatabilityScores& r = per_pair[p];
@@ -380,6 +447,7 @@ RepeatabilityScores MeanRepeatability(const std::vector<RepeatabilityScores>& pe
     for (size_t e = 0; e < k; ++e) {
       m.repeatability_structural[e] += r.repeatability_structural[e];
       m.repeatability_orthogonal[e] += r.repeatability_orthogonal[e];
+      if (r.repeatability_length.size() == k) m.repeatability_length[e] += r.repeatability_length[e];
       m.num_repeated_structural[e] += r.num_repeated_structural[e];
       m.num_repeated_orthogonal[e] += r.num_repeated_orthogonal[e];
       if (r.num_repeated_structural[e] > 0) {
@@ -396,6 +464,7 @@ RepeatabilityScores MeanRepeatability(const std::vector<RepeatabilityScores>& pe
   for (size_t e = 0; e < k; ++e) {
     m.repeatability_structural[e] /= n;
     m.repeatability_orthogonal[e] /= n;
+    m.repeatability_length[e] /= n;
     if (le_pairs_s[e] > 0) m.localization_error_structural[e] /= le_pairs_s[e];
     if (le_pairs_o[e] > 0) m.localization_error_orthogonal[e] /= le_pairs_o[e];
   }

@@ -68,6 +68,10 @@ struct RepeatabilityScores {
   std::vector<double> localization_error_orthogonal;  // LE-eps (px), orthogonal
   std::vector<int> num_repeated_structural;           // repeated lines, both sides
   std::vector<int> num_repeated_orthogonal;           // repeated lines, both sides
+  // ELSED's length-based repeatability (Suarez et al. 2022, Sec. 4): the
+  // fraction of visible segment length, both sides, covered by segments of the
+  // other image (warped) within 5 degrees and eps px of its line.
+  std::vector<double> repeatability_length;
   int n1_visible = 0;  // lines of set 1 visible in image 2
   int n2_visible = 0;  // lines of set 2 visible in image 1
 };

@@ -145,6 +145,7 @@ nlohmann::json ToJson(const RepeatabilityScores& scores) {
                         {"localization_error_orthogonal", scores.localization_error_orthogonal},
                         {"num_repeated_structural", scores.num_repeated_structural},
                         {"num_repeated_orthogonal", scores.num_repeated_orthogonal},
+                        {"repeatability_length", scores.repeatability_length},
                         {"n1_visible", scores.n1_visible},
                         {"n2_visible", scores.n2_visible}};
 }

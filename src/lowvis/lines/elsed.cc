@@ -293,7 +293,10 @@ struct ElsedDetector::Impl {
     marks[Index(p.x, p.y)] = kSegment;
     (gr.on_front ? gr.front : gr.back).push_back(p);
     gr.fit.Add(p.x, p.y);
-    gr.Refit();
+    // The line is refitted after every inlier while the segment is short, and
+    // after every 4th one beyond 64 pixels, where one pixel moves it by less
+    // than 1/64 px; Finish() refits exactly.
+    if (gr.fit.n <= 64 || (gr.fit.n & 3) == 0) gr.Refit();
   }
 
   // Feeds a drawn pixel to the grower. Returns false when the segment must stop
@@ -499,11 +502,13 @@ struct ElsedDetector::Impl {
     }
   }
 
-  // Final validation on gradient orientation; returns the salience score or -1.
-  int ValidationScore(const Grower& gr) const {
+  // Final validation on gradient orientation; returns the salience score or
+  // -1, and the mean |gradient . normal| over the tested pixels in `reference`.
+  int ValidationScore(const Grower& gr, double* reference) const {
     const size_t n = gr.Inliers();
     const size_t skip = std::min(static_cast<size_t>(opt.validation_endpoint_skip), n / 10);
     int inliers = 0, outliers = 0;
+    double sum_normal = 0;
     auto test = [&](const Px& p) {
       const double d = gr.Distance(p.x, p.y);
       const double qx = std::clamp(p.x - d * gr.nx, 0.0, static_cast<double>(w - 1));
@@ -520,6 +525,7 @@ struct ElsedDetector::Impl {
       const double gx = bilinear(grad.dx), gy = bilinear(grad.dy);
       const double dot = gx * gr.nx + gy * gr.ny;
       const double cross = gx * gr.ny - gy * gr.nx;
+      sum_normal += std::abs(dot);
       if ((gx != 0 || gy != 0) && std::abs(cross) <= tan_validation * std::abs(dot)) {
         ++inliers;
       } else {
@@ -534,6 +540,8 @@ struct ElsedDetector::Impl {
       if (k >= skip && k + skip < n) test(p);
       ++k;
     }
+    const int tested = inliers + outliers;
+    *reference = tested > 0 ? sum_normal / tested : 0;
     return inliers > outliers ? inliers : -1;
   }
 
@@ -591,8 +599,23 @@ struct ElsedDetector::Impl {
     return n > 0 ? sum / static_cast<double>(n) : 0;
   }
 
+  // Before a segment is emitted, a jump is tried backwards at its start (its
+  // front side was not drawn yet): a chain that began at a junction can still
+  // bridge it.
+  void JumpAtStartAndFinish(Grower& gr) {
+    if (jumps && gr.has_line && !gr.on_front) {
+      gr.on_front = true;
+      gr.outliers.clear();
+      int x = 0, y = 0;
+      Dir d = kRight;
+      if (TryJump(gr, &x, &y, &d)) Walk(gr, x, y, d);
+    }
+    Finish(gr);
+  }
+
   void Finish(Grower& gr) {
     if (!gr.has_line) return;
+    gr.Refit();
     const Px& first = gr.front.empty() ? gr.back.front() : gr.front.back();
     const Px& last = gr.back.back();
     const double d0 = gr.Distance(first.x, first.y), d1 = gr.Distance(last.x, last.y);
@@ -601,21 +624,22 @@ struct ElsedDetector::Impl {
     s.y0 = static_cast<float>(first.y - d0 * gr.ny);
     s.x1 = static_cast<float>(last.x - d1 * gr.nx);
     s.y1 = static_cast<float>(last.y - d1 * gr.ny);
+    double reference = 0;
+    if (opt.validate) {
+      const int score = ValidationScore(gr, &reference);
+      if (score < 0) return;
+      s.score = static_cast<float>(score);
+    } else if (opt.endpoint_extension_px > 0) {
+      reference = MeanNormalGradient(gr);
+    }
     if (opt.endpoint_extension_px > 0) {
-      const double reference = MeanNormalGradient(gr);
       ExtendEndpoint(gr, reference, &s.x1, &s.y1, s.x1 - s.x0, s.y1 - s.y0);
       ExtendEndpoint(gr, reference, &s.x0, &s.y0, s.x0 - s.x1, s.y0 - s.y1);
     }
     const float length = s.Length();
     // Guard against degenerate (zero-length or non-finite) segments.
     if (!(length >= 1.0f) || !std::isfinite(length)) return;
-    if (opt.validate) {
-      const int score = w >= 2 && h >= 2 ? ValidationScore(gr) : -1;
-      if (score < 0) return;
-      s.score = static_cast<float>(score);
-    } else {
-      s.score = length;
-    }
+    if (!opt.validate) s.score = length;
     out->push_back(s);
   }
 
@@ -629,7 +653,7 @@ struct ElsedDetector::Impl {
       grower.Reset(p.x, p.y);
       Add(grower, p);
       Walk(grower, p.x, p.y, p.dir);
-      Finish(grower);
+      JumpAtStartAndFinish(grower);
     }
   }
 
@@ -662,14 +686,14 @@ struct ElsedDetector::Impl {
       if (marks[Index(p.x, p.y)] != kEdge) break;
       seed.push_back(p);
     }
-    Finish(gr);
+    JumpAtStartAndFinish(gr);
     DrainStack();
     gr.Reset(ax, ay);
     for (auto it = seed.rbegin(); it != seed.rend(); ++it) {
       if (marks[Index(it->x, it->y)] == kEdge) Add(gr, *it);
     }
     Walk(gr, ax, ay, Opposite(d1));
-    Finish(gr);
+    JumpAtStartAndFinish(gr);
     DrainStack();
   }
 

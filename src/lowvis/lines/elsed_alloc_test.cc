@@ -40,8 +40,19 @@ TEST(ElsedAllocation, NoImageSizedAllocationAfterTheFirstCall) {
   g_counting = true;
   detector->Detect(image, &segments);
   g_counting = false;
-  // The image has 307200 pixels; allow only small bookkeeping.
-  EXPECT_LT(g_bytes.load(), 4096u) << "bytes allocated by the second call";
+  // The image has 307200 pixels. OpenCV's GaussianBlur allocates its row
+  // buffers (O(width)) on every call; nothing else may allocate.
+  EXPECT_LT(g_bytes.load(), 307200u / 16) << "bytes allocated by the second call";
+
+  ElsedOptions no_blur;
+  no_blur.gaussian_ksize = 0;
+  auto ours_only = CreateElsed(no_blur);
+  ours_only->Detect(image, &segments);
+  g_bytes = 0;
+  g_counting = true;
+  ours_only->Detect(image, &segments);
+  g_counting = false;
+  EXPECT_EQ(g_bytes.load(), 0u) << "bytes allocated by lowvis code in the second call";
 }
 
 }  // namespace

@@ -61,7 +61,10 @@ TEST_P(ElsedVariants, RecoversRectangleEndpointsWithinOnePixelAtManyAngles) {
   }
 }
 
-TEST_P(ElsedVariants, ResultsAreIdenticalForImagesRotatedBy90Degrees) {
+// The same segments come out of an image rotated by 90 degrees. Exact ties
+// between neighbouring gradients are broken towards down/right, which is not
+// rotation-symmetric, so an endpoint may differ by up to one pixel.
+TEST_P(ElsedVariants, SameSegmentsForImagesRotatedBy90Degrees) {
   auto detector = CreateElsed(Options());
   for (int degrees : {0, 10, 33, 45, 71}) {
     // Odd sizes keep the anchor grid (every 2nd pixel from 1) invariant.
@@ -74,7 +77,7 @@ TEST_P(ElsedVariants, ResultsAreIdenticalForImagesRotatedBy90Degrees) {
     const double h1 = scene.image.rows - 1;
     for (const Segment& s : a) {
       const cv::Point2d p0(h1 - s.y0, s.x0), p1(h1 - s.y1, s.x1);
-      EXPECT_LT(BestEndpointError(b, p0, p1), 0.5) << "angle " << degrees;
+      EXPECT_LT(BestEndpointError(b, p0, p1), 1.0) << "angle " << degrees;
     }
   }
 }
@@ -138,11 +141,13 @@ TEST(Elsed, ConstantCheckerboardAndNoiseImagesAreHandled) {
   for (int y = 0; y < checker.rows; ++y)
     for (int x = 0; x < checker.cols; ++x) checker.at<uint8_t>(y, x) = ((x / 20 + y / 20) % 2) ? 220 : 30;
   const Segments grid = detector->Detect(checker);
-  // Every found segment lies on a grid line x = 19.5 + 20k or y = 19.5 + 20k (+-1 px).
+  // Every found segment lies on a grid line x = 19.5 + 20k or y = 19.5 + 20k.
   ASSERT_FALSE(grid.empty());
   for (const Segment& s : grid) {
-    const bool vertical = std::abs(s.x0 - s.x1) < 1.0f;
-    const bool horizontal = std::abs(s.y0 - s.y1) < 1.0f;
+    // Axis-aligned within 1 degree; centred on a grid line within 1 px.
+    const float tol = std::max(1.0f, s.Length() * 0.0175f);
+    const bool vertical = std::abs(s.x0 - s.x1) < tol;
+    const bool horizontal = std::abs(s.y0 - s.y1) < tol;
     ASSERT_TRUE(vertical || horizontal) << s.x0 << "," << s.y0 << " " << s.x1 << "," << s.y1;
     const float c = vertical ? 0.5f * (s.x0 + s.x1) : 0.5f * (s.y0 + s.y1);
     const float r = std::fmod(c + 0.5f, 20.0f);
@@ -284,6 +289,32 @@ TEST(ElsedOptions, DefaultsArePublishedOnesAndBadValuesAreNamed) {
   expect_named(b, "validation_threshold_rad");
   EXPECT_EQ(CreateElsed(ElsedNoJumpsOptions())->Name(), "elsed-nj");
   EXPECT_EQ(CreateElsed()->Name(), "elsed");
+}
+
+}  // namespace
+}  // namespace lowvis
+
+namespace lowvis {
+namespace {
+
+TEST(Elsed, FindsAxisAlignedEdgesOnEvenAndOddColumnsAndRows) {
+  // The reference scan (odd rows and odd columns only) misses an edge whose
+  // gradient ridge lies on an even column; ours tests every pixel of odd rows.
+  auto detector = CreateElsed();
+  for (int x = 98; x <= 101; ++x) {
+    cv::Mat image(161, 201, CV_8UC1, cv::Scalar(40));
+    image.colRange(x + 1, 201).setTo(200);
+    image.col(x).setTo(120);  // the ridge is exactly on column x
+    const Segments vertical = detector->Detect(image);
+    ASSERT_EQ(vertical.size(), 1u) << "column " << x;
+    EXPECT_NEAR(vertical[0].x0, x, 0.01);
+    EXPECT_NEAR(vertical[0].x1, x, 0.01);
+    EXPECT_GT(vertical[0].Length(), 150.0f);
+    const cv::Mat transposed = image.t();
+    const Segments horizontal = detector->Detect(transposed);
+    ASSERT_EQ(horizontal.size(), 1u) << "row " << x;
+    EXPECT_NEAR(horizontal[0].y0, x, 0.01);
+  }
 }
 
 }  // namespace

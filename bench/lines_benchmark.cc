@@ -1,0 +1,119 @@
+// Google Benchmark of ELSED's kernels against OpenCV's LSD on one 640x480
+// image (YorkUrban P1020177 from $LOWVIS_DATA, else opencv-doc building.jpg
+// resized). Run: build/bench/lowvis_lines_benchmark
+#include <filesystem>
+#include <iostream>
+
+#include <benchmark/benchmark.h>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "lowvis/baselines/line_baselines.h"
+#include "lowvis/eval/data.h"
+#include "lowvis/lines/elsed.h"
+#include "lowvis/lines/internal/elsed_kernels.h"
+
+namespace {
+
+const cv::Mat& TestImage() {
+  static const cv::Mat image = [] {
+    const std::string york = lowvis::DataRoot() + "/yorkurban/P1020177/P1020177.jpg";
+    cv::Mat m = cv::imread(york, cv::IMREAD_GRAYSCALE);
+    if (m.empty()) {
+      m = cv::imread("/usr/share/doc/opencv-doc/examples/data/building.jpg", cv::IMREAD_GRAYSCALE);
+      if (!m.empty()) cv::resize(m, m, cv::Size(640, 480), 0, 0, cv::INTER_AREA);
+    }
+    if (m.empty()) {
+      m = cv::Mat(480, 640, CV_8UC1, cv::Scalar(30));
+      cv::RNG rng(1);
+      for (int i = 0; i < 200; ++i)
+        cv::rectangle(m, {rng.uniform(0, 640), rng.uniform(0, 480)}, {rng.uniform(0, 640), rng.uniform(0, 480)},
+                      cv::Scalar(rng.uniform(0, 255)), cv::FILLED);
+    }
+    return m;
+  }();
+  return image;
+}
+
+void BM_GaussianBlur5x5(benchmark::State& state) {
+  cv::Mat out;
+  for (auto _ : state) {
+    cv::GaussianBlur(TestImage(), out, cv::Size(5, 5), 1.0, 1.0, cv::BORDER_REPLICATE);
+    benchmark::DoNotOptimize(out.data);
+  }
+}
+BENCHMARK(BM_GaussianBlur5x5)->Unit(benchmark::kMicrosecond);
+
+void BM_SobelGradients(benchmark::State& state) {
+  cv::Mat blurred;
+  cv::GaussianBlur(TestImage(), blurred, cv::Size(5, 5), 1.0, 1.0, cv::BORDER_REPLICATE);
+  lowvis::internal::GradientPlanes planes;
+  for (auto _ : state) {
+    lowvis::internal::ComputeGradients(blurred, 30, &planes);
+    benchmark::DoNotOptimize(planes.g.data());
+  }
+}
+BENCHMARK(BM_SobelGradients)->Unit(benchmark::kMicrosecond);
+
+void BM_OpenCvSobelPair(benchmark::State& state) {
+  cv::Mat blurred, dx, dy;
+  cv::GaussianBlur(TestImage(), blurred, cv::Size(5, 5), 1.0, 1.0, cv::BORDER_REPLICATE);
+  for (auto _ : state) {
+    cv::Sobel(blurred, dx, CV_16S, 1, 0, 3, 1, 0, cv::BORDER_REPLICATE);
+    cv::Sobel(blurred, dy, CV_16S, 0, 1, 3, 1, 0, cv::BORDER_REPLICATE);
+    benchmark::DoNotOptimize(dy.data);
+  }
+}
+BENCHMARK(BM_OpenCvSobelPair)->Unit(benchmark::kMicrosecond);
+
+void BM_Anchors(benchmark::State& state) {
+  cv::Mat blurred;
+  cv::GaussianBlur(TestImage(), blurred, cv::Size(5, 5), 1.0, 1.0, cv::BORDER_REPLICATE);
+  lowvis::internal::GradientPlanes planes;
+  lowvis::internal::ComputeGradients(blurred, 30, &planes);
+  std::vector<int32_t> anchors;
+  std::vector<uint8_t> flags;
+  for (auto _ : state) {
+    anchors.clear();
+    lowvis::internal::FindAnchors(planes, 8, 2, &flags, &anchors);
+    benchmark::DoNotOptimize(anchors.data());
+  }
+  state.counters["anchors"] = static_cast<double>(anchors.size());
+}
+BENCHMARK(BM_Anchors)->Unit(benchmark::kMicrosecond);
+
+// Full detection; drawing + validation = this minus the three kernels above.
+void BM_ElsedDetect(benchmark::State& state) {
+  auto detector = lowvis::CreateElsed(state.range(0) ? lowvis::ElsedOptions() : lowvis::ElsedNoJumpsOptions());
+  lowvis::Segments segments;
+  for (auto _ : state) {
+    detector->Detect(TestImage(), &segments);
+    benchmark::DoNotOptimize(segments.data());
+  }
+  state.counters["segments"] = static_cast<double>(segments.size());
+}
+BENCHMARK(BM_ElsedDetect)->Arg(1)->Arg(0)->ArgName("jumps")->Unit(benchmark::kMillisecond);
+
+void BM_OpenCvLsd(benchmark::State& state) {
+  auto detector = lowvis::CreateOpenCvLsd();
+  lowvis::Segments segments;
+  for (auto _ : state) {
+    detector->Detect(TestImage(), &segments);
+    benchmark::DoNotOptimize(segments.data());
+  }
+  state.counters["segments"] = static_cast<double>(segments.size());
+}
+BENCHMARK(BM_OpenCvLsd)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  cv::setNumThreads(1);
+  benchmark::Initialize(&argc, argv);
+  std::cout << "Reproduce: build/bench/lowvis_lines_benchmark --benchmark_repetitions=5 "
+               "--benchmark_report_aggregates_only=true\n";
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
