@@ -8,6 +8,8 @@ bash "$root/scripts/setup.sh"
 bash "$root/scripts/build.sh"
 if [ "${LOWVIS_SANITIZE:-0}" = "1" ]; then dir="$root/build-asan"; else dir="$root/build"; fi
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0}"
+# Leaks inside OpenCV contrib (ximgproc, line_descriptor) are not ours.
+export LSAN_OPTIONS="${LSAN_OPTIONS:-suppressions=$root/scripts/lsan.supp}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 cd "$dir"
 ctest --output-on-failure -j "${LOWVIS_JOBS:-$(nproc)}" --timeout 600

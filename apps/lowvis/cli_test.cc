@@ -248,7 +248,7 @@ TEST(Cli, MissingCorruptAndDirectoryInputsExitOneNamingThePath) {
   ExpectFailureNaming(r, missing);
 
   const std::string corrupt = dir / "x.png";
-  WriteFile(corrupt, std::string("\x89PNG garbage, not an image \x01\x02\x03\xff", 36));
+  WriteFile(corrupt, std::string("\x89PNG garbage, not an image \x01\x02\x03\xff"));
   r = RunCli({"lines", corrupt}, dir);
   ExpectFailureNaming(r, corrupt);
 

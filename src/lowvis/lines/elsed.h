@@ -19,7 +19,7 @@ struct ElsedOptions {
   double gaussian_sigma = 1.0;              // Gaussian pre-blur sigma in pixels
   int gradient_threshold = 30;              // L1 Sobel magnitude |gx|+|gy| below which a pixel is no edge
   int anchor_threshold = 8;                 // an anchor beats both neighbours across the edge by this much
-  int scan_interval = 2;                    // anchors are tested on pixels of every scan_interval-th row or column
+  int scan_interval = 2;                    // anchors are tested on every scan_interval-th row and column
   int min_line_length = 15;                 // pixels accumulated before a line is fitted
   double line_fit_error_threshold = 0.2;    // mean squared perpendicular residual (px^2) to accept a fit
   double pixel_to_segment_distance = 1.5;   // |distance| (px) for a new pixel to be a line inlier

@@ -294,28 +294,3 @@ TEST(ElsedOptions, DefaultsArePublishedOnesAndBadValuesAreNamed) {
 }  // namespace
 }  // namespace lowvis
 
-namespace lowvis {
-namespace {
-
-TEST(Elsed, FindsAxisAlignedEdgesOnEvenAndOddColumnsAndRows) {
-  // The reference scan (odd rows and odd columns only) misses an edge whose
-  // gradient ridge lies on an even column; ours tests every pixel of odd rows.
-  auto detector = CreateElsed();
-  for (int x = 98; x <= 101; ++x) {
-    cv::Mat image(161, 201, CV_8UC1, cv::Scalar(40));
-    image.colRange(x + 1, 201).setTo(200);
-    image.col(x).setTo(120);  // the ridge is exactly on column x
-    const Segments vertical = detector->Detect(image);
-    ASSERT_EQ(vertical.size(), 1u) << "column " << x;
-    EXPECT_NEAR(vertical[0].x0, x, 0.01);
-    EXPECT_NEAR(vertical[0].x1, x, 0.01);
-    EXPECT_GT(vertical[0].Length(), 150.0f);
-    const cv::Mat transposed = image.t();
-    const Segments horizontal = detector->Detect(transposed);
-    ASSERT_EQ(horizontal.size(), 1u) << "row " << x;
-    EXPECT_NEAR(horizontal[0].y0, x, 0.01);
-  }
-}
-
-}  // namespace
-}  // namespace lowvis

@@ -96,12 +96,7 @@ void FindAnchors(const GradientPlanes& planes,
   uint8_t* f = flags.data();
   for (int th = std::max(threshold, 0);; th /= 2) {
     const auto t = static_cast<int16_t>(std::min(th, 32767));
-    for (int y = 1; y < h - 1; ++y) {
-      // Rows 1, 1+s, ... are scanned at every column, the other rows at
-      // columns 1, 1+s, ...: every pixel with an odd row or column is a
-      // candidate (s = 2), so an axis-aligned edge whose ridge falls on an
-      // even column or row is still found (the reference scan misses it).
-      const bool full_row = (y - 1) % s == 0;
+    for (int y = 1; y < h - 1; y += s) {
       const int row = y * w;
       const int16_t* gc = g + row;
       const int16_t* gu = gc - w;
@@ -123,8 +118,7 @@ void FindAnchors(const GradientPlanes& planes,
         const auto da = static_cast<int16_t>(v - a), db = static_cast<int16_t>(v - b);
         f[x] = static_cast<uint8_t>((v > 0) & (da >= t) & (db >= t));
       }
-      const int step = full_row ? 1 : s;
-      for (int x = 1; x < w - 1; x += step) {
+      for (int x = 1; x < w - 1; x += s) {
         if (f[x]) anchors->push_back(row + x);
       }
     }

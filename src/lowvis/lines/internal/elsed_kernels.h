@@ -24,9 +24,8 @@ struct GradientPlanes {
 // with at least one pixel. Fused single pass over the rows.
 void ComputeGradients(const cv::Mat& gray, int gradient_threshold, GradientPlanes* planes);
 
-// Appends to `anchors` the linear indices (y*width+x) of the anchor pixels in
-// row-major order, testing every pixel of rows y = 1, 1+s, ... and columns
-// x = 1, 1+s, ... of the other rows (s = scan_interval). A
+// Appends to `anchors` the linear indices (y*width+x) of the anchor pixels,
+// scanning rows y = 1, 1+s, ... and columns x = 1, 1+s, ... (row-major). A
 // pixel with g > 0 whose edge runs vertically (|dx| >= |dy|) is an anchor if it
 // beats its left and right neighbours by `threshold`; otherwise its upper and
 // lower neighbours. If none is found the threshold is halved down to 0.
