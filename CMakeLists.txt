@@ -44,7 +44,11 @@ endif()
 
 # Layer 0 .. top, in dependency order.
 add_subdirectory(src/lowvis/core)
+add_subdirectory(src/lowvis/geometry)
 add_subdirectory(src/lowvis/lines)
+add_subdirectory(src/lowvis/features)
+add_subdirectory(src/lowvis/vp)
+add_subdirectory(src/lowvis/match)
 add_subdirectory(src/lowvis/baselines)
 add_subdirectory(src/lowvis/eval)
 add_subdirectory(apps/lowvis)

@@ -109,11 +109,9 @@ int RunBenchLines(const BenchArgs& args) {
 
 }  // namespace
 
-void AddBenchCommand(CLI::App& app, Action* action) {
-  CLI::App* bench = app.add_subcommand("bench", "Speed benchmarks against the OpenCV baselines");
-  bench->require_subcommand(1);
+void AddBenchLinesCommand(CLI::App& bench, Action* action) {
   auto args = std::make_shared<BenchArgs>();
-  CLI::App* lines = bench->add_subcommand(
+  CLI::App* lines = bench.add_subcommand(
       "lines", "Time every line detector on YorkUrban at 640x480 and 2x upscaled");
   lines->add_option("--data", args->data, "Dataset root (default: $LOWVIS_DATA or ../shared/data)");
   lines->add_option("--threads", args->threads,

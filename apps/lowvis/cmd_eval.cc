@@ -119,11 +119,9 @@ int RunEvalLines(const EvalArgs& args) {
 
 }  // namespace
 
-void AddEvalCommand(CLI::App& app, Action* action) {
-  CLI::App* eval = app.add_subcommand("eval", "Accuracy evaluations on real data");
-  eval->require_subcommand(1);
+void AddEvalLinesCommand(CLI::App& eval, Action* action) {
   auto args = std::make_shared<EvalArgs>();
-  CLI::App* lines = eval->add_subcommand(
+  CLI::App* lines = eval.add_subcommand(
       "lines", "YorkUrban precision/recall/F/IoU and repeatability under homographies");
   lines->add_option("--data", args->data, "Dataset root (default: $LOWVIS_DATA or ../shared/data)");
   lines->add_option("--json", args->json, "Write {command, results: [...]} to FILE or '-'");

@@ -1,5 +1,6 @@
 // The subcommand table of the lowvis CLI. Each Add*Command registers its
-// options on `app` and, when selected, sets `action` to the work to run.
+// options on its parent and, when selected, sets `action` to the work to run.
+// One file per command family, so that commands are independent.
 #pragma once
 
 #include <functional>
@@ -11,9 +12,22 @@ namespace lowvis::cli {
 // The work of the selected command; returns the exit code.
 using Action = std::function<int()>;
 
-void AddLinesCommand(CLI::App& app, Action* action);  // lowvis lines
-void AddBenchCommand(CLI::App& app, Action* action);  // lowvis bench lines
-void AddEvalCommand(CLI::App& app, Action* action);   // lowvis eval lines
-void AddDemoCommand(CLI::App& app, Action* action);   // lowvis demo
+// Top-level commands (parent: the app).
+void AddLinesCommand(CLI::App& app, Action* action);          // lowvis lines          cmd_lines.cc
+void AddVpCommand(CLI::App& app, Action* action);             // lowvis vp             cmd_vp.cc
+void AddFeaturesCommand(CLI::App& app, Action* action);       // lowvis features       cmd_features.cc
+void AddMatchCommand(CLI::App& app, Action* action);          // lowvis match          cmd_match.cc
+void AddMakeSequencesCommand(CLI::App& app, Action* action);  // lowvis make-sequences cmd_make_sequences.cc
+void AddDemoCommand(CLI::App& app, Action* action);           // lowvis demo           cmd_demo.cc
+
+// lowvis bench ... (parent: the "bench" subcommand).
+void AddBenchLinesCommand(CLI::App& bench, Action* action);     // cmd_bench.cc
+void AddBenchFeaturesCommand(CLI::App& bench, Action* action);  // cmd_bench_features.cc
+void AddBenchMatchCommand(CLI::App& bench, Action* action);     // cmd_bench_match.cc
+
+// lowvis eval ... (parent: the "eval" subcommand).
+void AddEvalLinesCommand(CLI::App& eval, Action* action);     // cmd_eval.cc
+void AddEvalVpCommand(CLI::App& eval, Action* action);        // cmd_vp.cc
+void AddEvalMatchingCommand(CLI::App& eval, Action* action);  // cmd_eval_matching.cc
 
 }  // namespace lowvis::cli

@@ -18,8 +18,20 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "lowvis 0.1.0");
   Action action;
   AddLinesCommand(app, &action);
-  AddBenchCommand(app, &action);
-  AddEvalCommand(app, &action);
+  AddVpCommand(app, &action);
+  AddFeaturesCommand(app, &action);
+  AddMatchCommand(app, &action);
+  AddMakeSequencesCommand(app, &action);
+  CLI::App* bench = app.add_subcommand("bench", "Speed benchmarks against the OpenCV baselines");
+  bench->require_subcommand(1);
+  AddBenchLinesCommand(*bench, &action);
+  AddBenchFeaturesCommand(*bench, &action);
+  AddBenchMatchCommand(*bench, &action);
+  CLI::App* eval = app.add_subcommand("eval", "Accuracy evaluations on real data");
+  eval->require_subcommand(1);
+  AddEvalLinesCommand(*eval, &action);
+  AddEvalVpCommand(*eval, &action);
+  AddEvalMatchingCommand(*eval, &action);
   AddDemoCommand(app, &action);
   try {
     app.parse(argc, argv);

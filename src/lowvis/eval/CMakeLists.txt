@@ -1,6 +1,6 @@
 lowvis_add_library(lowvis_eval
   SOURCES data.cc yorkurban.cc homography_io.cc line_metrics.cc synthetic.cc report.cc
-          text_rows.cc line_runs.cc
+          text_rows.cc line_runs.cc vp_metrics.cc matching_metrics.cc plot.cc
   DEPS lowvis_core lowvis_lines opencv_calib3d nlohmann_json::nlohmann_json)
 target_compile_definitions(lowvis_eval PRIVATE
   LOWVIS_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")

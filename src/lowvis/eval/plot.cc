@@ -1,0 +1,1 @@
+// PLACEHOLDER: the owner replaces this file.

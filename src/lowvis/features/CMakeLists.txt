@@ -1,0 +1,1 @@
+# lowvis_features: written by its owner (see docs/conventions.md).

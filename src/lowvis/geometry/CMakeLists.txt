@@ -1,0 +1,1 @@
+# lowvis_geometry: written by its owner (see docs/conventions.md).

@@ -1,0 +1,1 @@
+# lowvis_match: written by its owner (see docs/conventions.md).

@@ -1,0 +1,1 @@
+# lowvis_vp: written by its owner (see docs/conventions.md).
