@@ -101,6 +101,48 @@ cv::Mat DrawSegmentsOverlay(const cv::Mat& image, const Segments& segments) {
   return canvas;
 }
 
+namespace {
+cv::Mat DimmedBgr(const cv::Mat& image) {
+  cv::Mat canvas;
+  if (image.channels() == 1) {
+    cv::cvtColor(image, canvas, cv::COLOR_GRAY2BGR);
+  } else if (image.channels() == 4) {
+    cv::cvtColor(image, canvas, cv::COLOR_BGRA2BGR);
+  } else {
+    canvas = image.clone();
+  }
+  return canvas * 0.6;
+}
+}  // namespace
+
+cv::Mat DrawMatchesOverlay(const cv::Mat& image1, const std::vector<cv::KeyPoint>& keypoints1,
+                           const cv::Mat& image2, const std::vector<cv::KeyPoint>& keypoints2,
+                           const std::vector<cv::DMatch>& matches, const std::vector<uint8_t>& good) {
+  const cv::Mat a = DimmedBgr(image1), b = DimmedBgr(image2);
+  cv::Mat canvas(std::max(a.rows, b.rows), a.cols + b.cols, CV_8UC3, cv::Scalar::all(0));
+  a.copyTo(canvas(cv::Rect(0, 0, a.cols, a.rows)));
+  b.copyTo(canvas(cv::Rect(a.cols, 0, b.cols, b.rows)));
+  constexpr int kShift = 4;
+  auto fixed = [](cv::Point2f p, float dx) {
+    return cv::Point(cvRound((p.x + dx) * (1 << kShift)), cvRound(p.y * (1 << kShift)));
+  };
+  const cv::Scalar grey(160, 160, 160);
+  for (const cv::KeyPoint& k : keypoints1) cv::circle(canvas, fixed(k.pt, 0), 2 << kShift, grey, 1, cv::LINE_AA, kShift);
+  const float dx = static_cast<float>(a.cols);
+  for (const cv::KeyPoint& k : keypoints2) cv::circle(canvas, fixed(k.pt, dx), 2 << kShift, grey, 1, cv::LINE_AA, kShift);
+  // Wrong matches first, so that the correct ones stay visible on top.
+  for (int pass = 0; pass < 2; ++pass) {
+    for (size_t i = 0; i < matches.size(); ++i) {
+      const bool ok = good.empty() || (i < good.size() && good[i] != 0);
+      if (ok != (pass == 1)) continue;
+      const cv::Scalar colour = ok ? cv::Scalar(60, 220, 60) : cv::Scalar(40, 40, 230);
+      cv::line(canvas, fixed(keypoints1[matches[i].queryIdx].pt, 0),
+               fixed(keypoints2[matches[i].trainIdx].pt, dx), colour, 1, cv::LINE_AA, kShift);
+    }
+  }
+  return canvas;
+}
+
 std::string Stem(const std::string& path) { return fs::path(path).stem().string(); }
 
 void AddForceFlag(CLI::App* app, bool* force) {

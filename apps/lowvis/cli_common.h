@@ -5,10 +5,12 @@
 #include <stdexcept>
 #include <streambuf>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/core/types.hpp>
 
 #include "lowvis/lines/segment.h"
 
@@ -41,6 +43,13 @@ void EnsureDirectory(const std::string& dir);
 
 // A BGR copy of `image` with `segments` drawn in colour, endpoints marked.
 cv::Mat DrawSegmentsOverlay(const cv::Mat& image, const Segments& segments);
+
+// Two images side by side (BGR, dimmed) with `matches` (query = image 1,
+// train = image 2) drawn as lines: green where `good[i]`, red otherwise
+// (`good` may be empty: all green). Keypoints are small circles.
+cv::Mat DrawMatchesOverlay(const cv::Mat& image1, const std::vector<cv::KeyPoint>& keypoints1,
+                           const cv::Mat& image2, const std::vector<cv::KeyPoint>& keypoints2,
+                           const std::vector<cv::DMatch>& matches, const std::vector<uint8_t>& good);
 
 // File name without directory and extension.
 std::string Stem(const std::string& path);

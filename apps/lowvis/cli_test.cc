@@ -574,12 +574,19 @@ TEST(Cli, DemoWritesDrawingsAndRefusesToOverwrite) {
   const cv::Mat source = cv::imread((fs::path(kSamples) / "building.jpg").string());
   ASSERT_FALSE(drawn.empty());
   EXPECT_EQ(drawn.size(), source.size());
-  int files = 0;
+  int segments = 0, vps = 0, matches = 0;
   for (const auto& e : fs::directory_iterator(out)) {
     EXPECT_EQ(e.path().extension(), ".png") << e.path();
-    ++files;
+    const std::string name = e.path().filename().string();
+    segments += Contains(name, "_elsed.png") ? 1 : 0;
+    vps += Contains(name, "_vp.png") ? 1 : 0;
+    matches += name.rfind("graf_matches_", 0) == 0 ? 1 : 0;
   }
-  EXPECT_EQ(files, 9);
+  EXPECT_EQ(segments, 9);
+  EXPECT_EQ(vps, 3);
+  EXPECT_GE(matches, 6);  // orb, brief, brisk, akaze, kaze, sift at least
+  EXPECT_TRUE(Contains(r.out, "graf1.png -> graf3.png")) << r.out;
+  EXPECT_TRUE(Contains(r.out, "| orb")) << r.out;
 
   const std::string before = ReadFile(building);
   const auto mtime = fs::last_write_time(building);
@@ -594,6 +601,371 @@ TEST(Cli, DemoWritesDrawingsAndRefusesToOverwrite) {
   const std::string nowhere = dir / "no_samples";
   ExpectFailureNaming(RunCli({"demo", "--samples", nowhere, "--out", dir / "d2", "--reps", "1"}, dir),
                       nowhere);
+}
+
+// ---------------------------------------------------------------------------
+// lowvis bench match (owner: lowvis_match).
+
+TEST(Cli, BenchMatchUsageErrorsAndMissingData) {
+  TempDir dir;
+  const CliResult help = RunCli({"bench", "match", "--help"}, dir);
+  EXPECT_EQ(help.exit_code, 0) << help.err;
+  for (const std::string w : {"--data", "--threads", "--reps", "--json", "--force"}) {
+    EXPECT_TRUE(Contains(help.out, w)) << "'" << w << "' missing from help:\n" << help.out;
+  }
+  ExpectUsageError(RunCli({"bench", "match", "--threads", "-1"}, dir), "--threads");
+  ExpectUsageError(RunCli({"bench", "match", "--reps", "0"}, dir), "--reps");
+  ExpectUsageError(RunCli({"bench", "match", "--reps", "many"}, dir), "--reps");
+  ExpectUsageError(RunCli({"bench", "match", "extra"}, dir), "extra");
+  const std::string root = dir / "no_data_here";
+  const CliResult r =
+      RunCli({"bench", "match", "--reps", "1", "--data", root, "--json", dir / "m.json"}, dir);
+  ExpectFailureNaming(r, root + "/yorkurban");
+  EXPECT_TRUE(Contains(r.err, "LOWVIS_DATA")) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "m.json"));
+}
+
+// A few seconds: ORB on a few YorkUrban images, one timed run of each kernel.
+TEST(Cli, BenchMatchJsonRowsAreIdenticalToOpenCv) {
+  const std::string york = DataRoot() + "/yorkurban";
+  if (!fs::is_directory(york)) GTEST_SKIP() << york << " is absent (set LOWVIS_DATA)";
+  TempDir dir;
+  const CliResult r = RunCli({"bench", "match", "--reps", "1", "--threads", "2", "--json", "-"}, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  json doc;
+  ASSERT_NO_THROW(doc = json::parse(r.out)) << r.out;
+  EXPECT_TRUE(Contains(r.err, "Reproduce: lowvis bench match")) << r.err;
+  ASSERT_TRUE(doc["results"].is_array());
+  ASSERT_EQ(doc["results"].size(), 8u);  // {256, 512} x {orb, random} x {1, 2} threads
+  for (const json& row : doc["results"]) {
+    for (const char* key : {"bits", "data", "threads", "ours_ms", "opencv_ms", "ratio", "identical"}) {
+      EXPECT_TRUE(row.contains(key)) << key << " missing: " << row.dump();
+    }
+    EXPECT_TRUE(row["bits"] == 256 || row["bits"] == 512) << row.dump();
+    EXPECT_TRUE(row["data"] == "orb" || row["data"] == "random") << row.dump();
+    EXPECT_TRUE(row["identical"].get<bool>()) << row.dump();
+    EXPECT_GT(row["ours_ms"].get<double>(), 0) << row.dump();
+    EXPECT_GT(row["ratio"].get<double>(), 0) << row.dump();
+  }
+  ASSERT_TRUE(doc["kernels"].is_array());
+  EXPECT_GE(doc["kernels"].size(), doc["results"].size());
+  for (const json& row : doc["kernels"]) EXPECT_TRUE(row["identical"].get<bool>()) << row.dump();
+  // An existing file is kept without --force.
+  const std::string out = dir / "m.json";
+  WriteFile(out, "keep");
+  const CliResult again = RunCli({"bench", "match", "--reps", "1", "--threads", "1", "--json", out}, dir);
+  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_TRUE(Contains(again.err, "--force")) << again.err;
+  EXPECT_EQ(ReadFile(out), "keep");
+}
+
+// ---------------------------------------------------------------------------
+// lowvis vp / lowvis eval vp
+
+// Runs `lowvis vp ARGS... --json -` and parses stdout.
+json VpJson(const TempDir& dir, std::vector<std::string> args) {
+  args.insert(args.begin(), "vp");
+  args.insert(args.end(), {"--json", "-"});
+  const CliResult r = RunCli(args, dir);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  try {
+    return json::parse(r.out);
+  } catch (const json::exception& e) {
+    ADD_FAILURE() << "stdout is not JSON (" << e.what() << "):\n" << r.out.substr(0, 2000);
+    return json();
+  }
+}
+
+TEST(CliVp, HelpNamesTheOptions) {
+  TempDir dir;
+  for (const auto& [args, words] :
+       std::vector<std::pair<std::vector<std::string>, std::vector<std::string>>>{
+           {{"vp", "--help"}, {"IMAGE", "--focal", "--pp", "--segments", "--no-group", "--json",
+                               "--draw", "--seed", "--force"}},
+           {{"eval", "vp", "--help"}, {"--data", "--json", "--plot", "--seed", "--force"}}}) {
+    const CliResult r = RunCli(args, dir);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    for (const std::string& w : words) EXPECT_TRUE(Contains(r.out, w)) << w << ":\n" << r.out;
+  }
+}
+
+TEST(CliVp, UsageErrors) {
+  TempDir dir;
+  const std::string image = WriteImage(dir, "r.png", RectangleImage());
+  ExpectUsageError(RunCli({"vp"}, dir), "IMAGE");
+  ExpectUsageError(RunCli({"vp", image, "--segments", "fld"}, dir), "fld");
+  ExpectUsageError(RunCli({"vp", image, "--focal", "-3"}, dir), "--focal");
+  ExpectUsageError(RunCli({"vp", image, "--pp", "10,20"}, dir), "--pp");
+  ExpectUsageError(RunCli({"vp", image, "--focal", "500", "--pp", "10"}, dir), "--pp");
+  ExpectFailureNaming(RunCli({"vp", dir / "missing.png"}, dir), dir / "missing.png");
+}
+
+TEST(CliVp, TooFewLinesIsAStatusNotAnError) {
+  TempDir dir;
+  const std::string blank = WriteImage(dir, "blank.png", cv::Mat(64, 64, CV_8UC1, cv::Scalar(90)));
+  for (const std::vector<std::string>& extra :
+       {std::vector<std::string>{}, std::vector<std::string>{"--focal", "60"}}) {
+    std::vector<std::string> args = {blank};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const json doc = VpJson(dir, args);
+    ASSERT_TRUE(doc.is_object());
+    const json& im = doc["images"][0];
+    EXPECT_EQ(im["status"], "too_few_lines");
+    EXPECT_TRUE(im["vps"].empty());
+    EXPECT_TRUE(im["horizon"].is_null());
+    EXPECT_TRUE(im["zenith"].is_null());
+  }
+}
+
+TEST(CliVp, JsonSchemaOnABuilding) {
+  const std::string building = std::string(kSamples) + "/building.jpg";
+  if (!fs::exists(building)) GTEST_SKIP() << building << " is absent (apt install opencv-doc)";
+  TempDir dir;
+  for (const bool calibrated : {false, true}) {
+    for (const std::string& seg : {std::string("elsed"), std::string("lsd")}) {
+      std::vector<std::string> args = {building, "--segments", seg};
+      if (calibrated) args.insert(args.end(), {"--focal", "800"});
+      const json doc = VpJson(dir, args);
+      ASSERT_TRUE(doc.is_object());
+      EXPECT_EQ(doc["segments"], seg);
+      EXPECT_EQ(doc["grouping"], true);
+      ASSERT_EQ(doc["images"].size(), 1u);
+      const json& im = doc["images"][0];
+      EXPECT_EQ(im["status"], "ok") << seg;
+      EXPECT_EQ(im["calibrated"], calibrated);
+      ASSERT_TRUE(im["vps"].is_array());
+      if (calibrated) {
+        EXPECT_EQ(im["vps"].size(), 3u);
+      } else {
+        EXPECT_GE(im["vps"].size(), 2u);
+      }
+      for (const json& v : im["vps"]) {
+        for (const char* k : {"x", "y", "w", "support"}) ASSERT_TRUE(v[k].is_number()) << v.dump();
+        EXPECT_GE(v["w"].get<double>(), 0.0);
+        if (calibrated) {
+          ASSERT_EQ(v["direction"].size(), 3u);
+          double n = 0;
+          for (const json& d : v["direction"]) n += d.get<double>() * d.get<double>();
+          EXPECT_NEAR(n, 1.0, 1e-6);
+        } else {
+          EXPECT_TRUE(v["direction"].is_null());
+        }
+      }
+      ASSERT_EQ(im["horizon"].size(), 3u);
+      const double a = im["horizon"][0], b = im["horizon"][1];
+      EXPECT_NEAR(a * a + b * b, 1.0, 1e-6);
+      // The building is photographed upright: a roughly horizontal horizon.
+      EXPECT_GT(std::abs(b), 0.9);
+      ASSERT_TRUE(im["zenith"].is_number_integer());
+      EXPECT_LT(im["zenith"].get<size_t>(), im["vps"].size());
+      const size_t n_seg = im["segments"].size();
+      ASSERT_GT(n_seg, 50u);
+      ASSERT_EQ(im["labels"].size(), n_seg);
+      // Many segments of 30 px or more point at a VP (the trees give the others).
+      int labelled = 0, long_segments = 0;
+      for (size_t i = 0; i < n_seg; ++i) {
+        const int v = im["labels"][i];
+        EXPECT_GE(v, -1);
+        EXPECT_LT(v, static_cast<int>(im["vps"].size()));
+        const json& sg = im["segments"][i];
+        if (std::hypot(sg[2].get<double>() - sg[0].get<double>(),
+                       sg[3].get<double>() - sg[1].get<double>()) < 30) {
+          continue;
+        }
+        ++long_segments;
+        labelled += v >= 0;
+      }
+      EXPECT_GT(labelled, long_segments / 3) << seg;
+      ASSERT_FALSE(im["lines"].empty());
+      EXPECT_LT(im["lines"].size(), n_seg);
+      std::vector<int> seen(n_seg, 0);
+      for (const json& line : im["lines"]) {
+        ASSERT_EQ(line["endpoints"].size(), 4u);
+        ASSERT_FALSE(line["segments"].empty());
+        for (const json& m : line["segments"]) {
+          const size_t idx = m;
+          ASSERT_LT(idx, n_seg);
+          EXPECT_EQ(seen[idx]++, 0) << "segment " << idx << " in two lines";
+        }
+      }
+      for (const char* k : {"segments", "group", "vp"}) {
+        ASSERT_TRUE(im["ms"][k].is_number()) << im["ms"].dump();
+        EXPECT_GE(im["ms"][k].get<double>(), 0.0);
+      }
+    }
+  }
+  // --no-group: the lines are the segments, one each; repeated runs agree.
+  const json plain = VpJson(dir, {building, "--no-group"});
+  ASSERT_TRUE(plain.is_object());
+  EXPECT_EQ(plain["grouping"], false);
+  const json& im = plain["images"][0];
+  EXPECT_EQ(im["lines"].size(), im["segments"].size());
+  EXPECT_EQ(im["ms"]["group"].get<double>(), 0.0);
+  const json again = VpJson(dir, {building, "--no-group"});
+  EXPECT_EQ(again["images"][0]["vps"].dump(), im["vps"].dump());
+  EXPECT_EQ(again["images"][0]["labels"].dump(), im["labels"].dump());
+}
+
+TEST(CliVp, DrawColoursSegmentsAndRefusesToOverwrite) {
+  const std::string building = std::string(kSamples) + "/building.jpg";
+  if (!fs::exists(building)) GTEST_SKIP() << building << " is absent (apt install opencv-doc)";
+  TempDir dir;
+  const std::string draw = dir / "drawn";
+  CliResult r = RunCli({"vp", building, "--draw", draw}, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string file = (fs::path(draw) / "building_vp.png").string();
+  ASSERT_TRUE(fs::exists(file));
+  const cv::Mat drawn = cv::imread(file);
+  const cv::Mat source = cv::imread(building);
+  EXPECT_EQ(drawn.size(), source.size());
+  // The horizon is drawn in yellow (BGR 0, 255, 255).
+  cv::Mat yellow;
+  cv::inRange(drawn, cv::Scalar(0, 230, 230), cv::Scalar(40, 255, 255), yellow);
+  EXPECT_GT(cv::countNonZero(yellow), source.cols / 2);
+  r = RunCli({"vp", building, "--draw", draw}, dir);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(Contains(r.err, "--force")) << r.err;
+  EXPECT_EQ(RunCli({"vp", building, "--draw", draw, "--force"}, dir).exit_code, 0);
+}
+
+TEST(CliVp, EvalNamesAMissingDataset) {
+  TempDir dir;
+  const std::string root = dir / "no_data_here";
+  const CliResult r = RunCli({"eval", "vp", "--data", root, "--json", dir / "out.json"}, dir);
+  ExpectFailureNaming(r, root + "/yorkurban");
+  EXPECT_FALSE(fs::exists(dir / "out.json"));
+}
+
+TEST(CliVp, EvalJsonToStdoutAndPlot) {
+  const std::string york = (fs::path(DataRoot()) / "yorkurban").string();
+  if (!fs::is_directory(york)) GTEST_SKIP() << york << " is absent (set LOWVIS_DATA)";
+  TempDir dir;
+  const std::string plot = dir / "plots";
+  const CliResult r = RunCli({"eval", "vp", "--json", "-", "--plot", plot}, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  json doc;
+  ASSERT_NO_THROW(doc = json::parse(r.out)) << r.out.substr(0, 2000);
+  EXPECT_EQ(doc["command"], "lowvis eval vp --plot " + plot);
+  ASSERT_EQ(doc["results"].size(), 12u);
+  for (const json& v : doc["results"]) {
+    const double auc = v["horizon_auc_percent"];
+    EXPECT_GT(auc, 80.0) << v["variant"];
+    EXPECT_LE(auc, 100.0);
+    EXPECT_EQ(v["images"].size(), doc["images"].get<size_t>());
+    if (v["calibrated"].get<bool>()) {
+      EXPECT_LT(v["vp_error_median_deg"].get<double>(), 3.0);
+    }
+  }
+  EXPECT_TRUE(Contains(r.err, "| variant")) << r.err.substr(0, 2000);
+  EXPECT_TRUE(Contains(r.err, "Reproduce: lowvis eval vp")) << r.err.substr(0, 2000);
+  const cv::Mat png = cv::imread((fs::path(plot) / "vp_horizon_cdf.png").string());
+  ASSERT_FALSE(png.empty());
+  EXPECT_GT(png.cols, 400);
+  // The plot is not overwritten without --force.
+  const CliResult again = RunCli({"eval", "vp", "--plot", plot}, dir);
+  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_TRUE(Contains(again.err, "--force")) << again.err;
+}
+
+TEST(CliVp, DemoDrawsTheVanishingPointsOfTheBuildings) {
+  if (!fs::is_directory(kSamples)) GTEST_SKIP() << kSamples << " is absent (apt install opencv-doc)";
+  TempDir dir;
+  const std::string out = dir / "demo";
+  const CliResult r = RunCli({"demo", "--out", out, "--reps", "1"}, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(Contains(r.out, "vanishing points")) << r.out;
+  for (const char* name : {"building", "leuvenA", "leuvenB"}) {
+    const fs::path file = fs::path(out) / (std::string(name) + "_vp.png");
+    ASSERT_TRUE(fs::exists(file)) << file;
+    EXPECT_FALSE(cv::imread(file.string()).empty());
+  }
+}
+
+// --- lowvis features ---------------------------------------------------------
+
+// A textured 320x240 gray image: random rectangles, for keypoints.
+std::string FeaturesImage(const TempDir& dir) {
+  cv::Mat image(240, 320, CV_8UC1, cv::Scalar(90));
+  cv::RNG rng(4);
+  for (int i = 0; i < 120; ++i) {
+    const cv::Point a(rng.uniform(0, 320), rng.uniform(0, 240));
+    cv::rectangle(image, a, a + cv::Point(rng.uniform(4, 40), rng.uniform(4, 40)),
+                  cv::Scalar(rng.uniform(0, 255)), cv::FILLED);
+  }
+  return WriteImage(dir, "features.png", image);
+}
+
+TEST(CliFeatures, JsonSchemaForEveryDescriptor) {
+  TempDir dir;
+  const std::string image = FeaturesImage(dir);
+  const std::vector<std::pair<std::string, int>> descriptors = {
+      {"brief", 32}, {"orb", 32}, {"brisk", 64}, {"akaze", 61}, {"sift", 128}};
+  for (const auto& [name, width] : descriptors) {
+    const CliResult r = RunCli({"features", image, "--descriptor", name, "--max", "300", "--json", "-"}, dir);
+    ASSERT_EQ(r.exit_code, 0) << name << ": " << r.err;
+    const json doc = json::parse(r.out);
+    EXPECT_EQ(doc["descriptor"], name);
+    EXPECT_EQ(doc["width"], 320);
+    EXPECT_EQ(doc["height"], 240);
+    ASSERT_TRUE(doc["keypoints"].is_array());
+    ASSERT_GT(doc["keypoints"].size(), 20u) << name;
+    EXPECT_LE(doc["keypoints"].size(), 300u);
+    ASSERT_EQ(doc["descriptors"].size(), doc["keypoints"].size()) << name;
+    for (const json& kp : doc["keypoints"]) ASSERT_EQ(kp.size(), 6u);
+    const json& d0 = doc["descriptors"][0];
+    if (name == "sift") {
+      ASSERT_TRUE(d0.is_array());
+      EXPECT_EQ(static_cast<int>(d0.size()), width);
+    } else {
+      ASSERT_TRUE(d0.is_string());
+      EXPECT_EQ(static_cast<int>(d0.get<std::string>().size()), 2 * width);
+    }
+    EXPECT_TRUE(doc["ms"].contains("detect"));
+    EXPECT_TRUE(doc["ms"].contains("describe"));
+    EXPECT_TRUE(Contains(r.err, "keypoints")) << r.err;  // the report goes to stderr
+  }
+  // Without --descriptor: keypoints only, of the chosen detector.
+  const CliResult r = RunCli({"features", image, "--detector", "orb-grid", "--max", "100", "--json", "-"}, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json doc = json::parse(r.out);
+  EXPECT_EQ(doc["detector"], "orb-grid");
+  EXPECT_TRUE(doc["descriptor"].is_null());
+  EXPECT_TRUE(doc["descriptors"].empty());
+  EXPECT_LE(doc["keypoints"].size(), 100u);
+}
+
+TEST(CliFeatures, UsageAndInputErrors) {
+  TempDir dir;
+  const std::string image = FeaturesImage(dir);
+  ExpectUsageError(RunCli({"features", image, "--detector", "surf"}, dir), "--detector");
+  ExpectUsageError(RunCli({"features", image, "--descriptor", "surf"}, dir), "--descriptor");
+  ExpectUsageError(RunCli({"features", image, "--max", "0"}, dir), "--max");
+  ExpectUsageError(RunCli({"features", image, "--detector", "orb", "--descriptor", "akaze"}, dir),
+                   "--detector akaze");
+  ExpectFailureNaming(RunCli({"features", dir / "missing.png"}, dir), "missing.png");
+}
+
+TEST(CliFeatures, DrawWritesTheImageAndRefusesToOverwrite) {
+  TempDir dir;
+  const std::string image = FeaturesImage(dir);
+  const std::string draw = dir / "kps.png";
+  const CliResult r = RunCli({"features", image, "--draw", draw}, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const cv::Mat drawn = cv::imread(draw);
+  ASSERT_FALSE(drawn.empty());
+  EXPECT_EQ(drawn.cols, 320);
+  EXPECT_EQ(drawn.rows, 240);
+  const CliResult again = RunCli({"features", image, "--draw", draw}, dir);
+  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_TRUE(Contains(again.err, "--force")) << again.err;
+  EXPECT_EQ(RunCli({"features", image, "--draw", draw, "--force"}, dir).exit_code, 0);
+}
+
+TEST(CliFeatures, BenchNamesAMissingDataset) {
+  TempDir dir;
+  const CliResult r = RunCli({"bench", "features", "--data", dir / "nowhere"}, dir);
+  ExpectFailureNaming(r, "nowhere");
+  ExpectUsageError(RunCli({"bench", "features", "--reps", "0"}, dir), "--reps");
 }
 
 }  // namespace

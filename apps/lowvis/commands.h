@@ -4,8 +4,11 @@
 #pragma once
 
 #include <functional>
+#include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
+#include <opencv2/core.hpp>
 
 namespace lowvis::cli {
 
@@ -16,18 +19,28 @@ using Action = std::function<int()>;
 void AddLinesCommand(CLI::App& app, Action* action);          // lowvis lines          cmd_lines.cc
 void AddVpCommand(CLI::App& app, Action* action);             // lowvis vp             cmd_vp.cc
 void AddFeaturesCommand(CLI::App& app, Action* action);       // lowvis features       cmd_features.cc
+                                                              // (+ AddBenchFeaturesCommand)
 void AddMatchCommand(CLI::App& app, Action* action);          // lowvis match          cmd_match.cc
 void AddMakeSequencesCommand(CLI::App& app, Action* action);  // lowvis make-sequences cmd_make_sequences.cc
+void AddTrainCommand(CLI::App& app, Action* action);          // lowvis train          cmd_train.cc
+void AddPlaceCommand(CLI::App& app, Action* action);          // lowvis place ...      cmd_place.cc
+void AddVocabCommand(CLI::App& app, Action* action);          // lowvis vocab train    cmd_vocab.cc
 void AddDemoCommand(CLI::App& app, Action* action);           // lowvis demo           cmd_demo.cc
 
 // lowvis bench ... (parent: the "bench" subcommand).
 void AddBenchLinesCommand(CLI::App& bench, Action* action);     // cmd_bench.cc
-void AddBenchFeaturesCommand(CLI::App& bench, Action* action);  // cmd_bench_features.cc
+void AddBenchFeaturesCommand(CLI::App& bench, Action* action);  // cmd_features.cc
 void AddBenchMatchCommand(CLI::App& bench, Action* action);     // cmd_bench_match.cc
 
 // lowvis eval ... (parent: the "eval" subcommand).
 void AddEvalLinesCommand(CLI::App& eval, Action* action);     // cmd_eval.cc
 void AddEvalVpCommand(CLI::App& eval, Action* action);        // cmd_vp.cc
 void AddEvalMatchingCommand(CLI::App& eval, Action* action);  // cmd_eval_matching.cc
+void AddEvalPatchesCommand(CLI::App& eval, Action* action);   // cmd_eval_patches.cc
+
+// Sections of `lowvis demo` that live with their commands.
+// cmd_vp.cc: ELSED + FSG + uncalibrated VPs of a BGR image, drawn, with a row
+// of statistics (segments, lines, VPs, zenith, horizon slope, times).
+cv::Mat DemoVanishingPoints(const cv::Mat& image, std::vector<std::string>* row);
 
 }  // namespace lowvis::cli

@@ -9,6 +9,7 @@
 #include "cli_common.h"
 #include "commands.h"
 #include "lowvis/core/error.h"
+#include "lowvis/features/learned/learned_descriptor.h"
 
 int main(int argc, char** argv) {
   using namespace lowvis::cli;
@@ -17,11 +18,14 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "lowvis 0.1.0");
   Action action;
+  // Before the commands are defined: their --descriptor checks list every name.
+  lowvis::RegisterLearnedDescriptors();
   AddLinesCommand(app, &action);
   AddVpCommand(app, &action);
   AddFeaturesCommand(app, &action);
   AddMatchCommand(app, &action);
   AddMakeSequencesCommand(app, &action);
+  AddTrainCommand(app, &action);
   CLI::App* bench = app.add_subcommand("bench", "Speed benchmarks against the OpenCV baselines");
   bench->require_subcommand(1);
   AddBenchLinesCommand(*bench, &action);
@@ -32,6 +36,9 @@ int main(int argc, char** argv) {
   AddEvalLinesCommand(*eval, &action);
   AddEvalVpCommand(*eval, &action);
   AddEvalMatchingCommand(*eval, &action);
+  AddEvalPatchesCommand(*eval, &action);
+  AddPlaceCommand(app, &action);
+  AddVocabCommand(app, &action);
   AddDemoCommand(app, &action);
   try {
     app.parse(argc, argv);

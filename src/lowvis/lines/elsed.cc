@@ -513,16 +513,8 @@ struct ElsedDetector::Impl {
       const double d = gr.Distance(p.x, p.y);
       const double qx = std::clamp(p.x - d * gr.nx, 0.0, static_cast<double>(w - 1));
       const double qy = std::clamp(p.y - d * gr.ny, 0.0, static_cast<double>(h - 1));
-      const int x0 = std::min(static_cast<int>(qx), w - 2);
-      const int y0 = std::min(static_cast<int>(qy), h - 2);
-      const double fx = qx - x0, fy = qy - y0;
-      const int i = Index(x0, y0);
-      auto bilinear = [&](const std::vector<int16_t>& plane) {
-        const double top = plane[i] + fx * (plane[i + 1] - plane[i]);
-        const double bottom = plane[i + w] + fx * (plane[i + w + 1] - plane[i + w]);
-        return top + fy * (bottom - top);
-      };
-      const double gx = bilinear(grad.dx), gy = bilinear(grad.dy);
+      double gx, gy;
+      GradientAt(qx, qy, &gx, &gy);
       const double dot = gx * gr.nx + gy * gr.ny;
       const double cross = gx * gr.ny - gy * gr.nx;
       sum_normal += std::abs(dot);
@@ -545,9 +537,9 @@ struct ElsedDetector::Impl {
     return inliers > outliers ? inliers : -1;
   }
 
-  // |gradient . normal| at (x, y), bilinearly interpolated; 0 outside the image.
-  double NormalGradient(double x, double y, double nx, double ny) const {
-    if (!(x >= 0 && y >= 0 && x <= w - 1 && y <= h - 1)) return 0;
+  // The gradient at (x, y) in [0, w-1] x [0, h-1], bilinearly interpolated
+  // (the caller guarantees the range; images are at least 2x2 here).
+  void GradientAt(double x, double y, double* gx, double* gy) const {
     const int x0 = std::min(static_cast<int>(x), w - 2);
     const int y0 = std::min(static_cast<int>(y), h - 2);
     const double fx = x - x0, fy = y - y0;
@@ -557,7 +549,16 @@ struct ElsedDetector::Impl {
       const double bottom = plane[i + w] + fx * (plane[i + w + 1] - plane[i + w]);
       return top + fy * (bottom - top);
     };
-    return std::abs(bilinear(grad.dx) * nx + bilinear(grad.dy) * ny);
+    *gx = bilinear(grad.dx);
+    *gy = bilinear(grad.dy);
+  }
+
+  // |gradient . normal| at (x, y), bilinearly interpolated; 0 outside the image.
+  double NormalGradient(double x, double y, double nx, double ny) const {
+    if (!(x >= 0 && y >= 0 && x <= w - 1 && y <= h - 1)) return 0;
+    double gx, gy;
+    GradientAt(x, y, &gx, &gy);
+    return std::abs(gx * nx + gy * ny);
   }
 
   // Moves an endpoint outward along the segment (direction (dx, dy)) to where

@@ -1,0 +1,84 @@
+// Google Benchmark of our keypoint detectors ("orb", "orb-grid") and BRIEF
+// against OpenCV's ORB, 2000 keypoints on one 640x480 image (YorkUrban
+// P1020177 from $LOWVIS_DATA, else opencv-doc building.jpg resized), one
+// thread. Run: build/bench/lowvis_features_benchmark
+#include <benchmark/benchmark.h>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "lowvis/eval/data.h"
+#include "lowvis/features/descriptor_extractor.h"
+#include "lowvis/features/keypoint_detector.h"
+
+namespace {
+
+constexpr int kFeatures = 2000;
+
+const cv::Mat& TestImage() {
+  static const cv::Mat image = [] {
+    cv::setNumThreads(1);
+    const std::string york = lowvis::DataRoot() + "/yorkurban/P1020177/P1020177.jpg";
+    cv::Mat m = cv::imread(york, cv::IMREAD_GRAYSCALE);
+    if (m.empty()) {
+      m = cv::imread("/usr/share/doc/opencv-doc/examples/data/building.jpg", cv::IMREAD_GRAYSCALE);
+      if (!m.empty()) cv::resize(m, m, cv::Size(640, 480), 0, 0, cv::INTER_AREA);
+    }
+    if (m.empty()) {
+      m = cv::Mat(480, 640, CV_8UC1, cv::Scalar(30));
+      cv::RNG rng(1);
+      for (int i = 0; i < 300; ++i) {
+        cv::rectangle(m, {rng.uniform(0, 640), rng.uniform(0, 480)},
+                      {rng.uniform(0, 640), rng.uniform(0, 480)}, cv::Scalar(rng.uniform(0, 255)),
+                      cv::FILLED);
+      }
+    }
+    return m;
+  }();
+  return image;
+}
+
+void BM_Detect(benchmark::State& state, const char* name) {
+  const auto detector = lowvis::CreateKeypointDetector(name, kFeatures);
+  std::vector<cv::KeyPoint> kps;
+  for (auto _ : state) {
+    detector->Detect(TestImage(), &kps);
+    benchmark::DoNotOptimize(kps.data());
+  }
+  state.counters["keypoints"] = static_cast<double>(kps.size());
+}
+BENCHMARK_CAPTURE(BM_Detect, orb_grid, "orb-grid")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Detect, orb, "orb")->Unit(benchmark::kMillisecond);
+
+void BM_OpenCvOrbDetect(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const cv::Ptr<cv::ORB> orb = cv::ORB::create(kFeatures);
+  std::vector<cv::KeyPoint> kps;
+  for (auto _ : state) {
+    orb->detect(TestImage(), kps);
+    benchmark::DoNotOptimize(kps.data());
+  }
+  state.counters["keypoints"] = static_cast<double>(kps.size());
+}
+BENCHMARK(BM_OpenCvOrbDetect)->Unit(benchmark::kMillisecond);
+
+void BM_Describe(benchmark::State& state, const char* name) {
+  cv::setNumThreads(1);
+  std::vector<cv::KeyPoint> base;
+  lowvis::CreateKeypointDetector("orb", kFeatures)->Detect(TestImage(), &base);
+  const auto extractor = lowvis::CreateDescriptorExtractor(name);
+  cv::Mat d;
+  for (auto _ : state) {
+    std::vector<cv::KeyPoint> kps = base;
+    extractor->Compute(TestImage(), &kps, &d);
+    benchmark::DoNotOptimize(d.data);
+  }
+  state.counters["keypoints"] = static_cast<double>(d.rows);
+}
+BENCHMARK_CAPTURE(BM_Describe, brief, "brief")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Describe, opencv_orb, "orb")->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,107 @@
+#include "lowvis/eval/matching_metrics.h"
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include <gtest/gtest.h>
+
+namespace lowvis {
+namespace {
+
+cv::KeyPoint Kp(float x, float y) { return cv::KeyPoint(x, y, 7.f); }
+
+TEST(MatchReprojectionErrors, HandComputed) {
+  const cv::Matx33d T(1, 0, 10, 0, 1, 0, 0, 0, 1);  // x + 10
+  const std::vector<cv::KeyPoint> a = {Kp(0, 0), Kp(5, 5)};
+  const std::vector<cv::KeyPoint> b = {Kp(13, 4), Kp(15, 5)};
+  const std::vector<double> e = MatchReprojectionErrors(a, b, {{0, 0, 1.f}, {1, 1, 2.f}, {1, 0, 3.f}}, T);
+  ASSERT_EQ(e.size(), 3u);
+  EXPECT_DOUBLE_EQ(e[0], 5.0);  // (10,0) vs (13,4)
+  EXPECT_DOUBLE_EQ(e[1], 0.0);
+  EXPECT_DOUBLE_EQ(e[2], std::hypot(2.0, 1.0));
+  EXPECT_THROW(MatchReprojectionErrors(a, b, {{2, 0, 1.f}}, T), std::invalid_argument);
+  EXPECT_THROW(MatchReprojectionErrors(a, b, {{0, -1, 1.f}}, T), std::invalid_argument);
+}
+
+TEST(CountCovisible, CountsBothDirectionsAndTakesTheMinimum) {
+  const cv::Matx33d T(1, 0, 50, 0, 1, 0, 0, 0, 1);  // image 2 sees image 1 shifted right by 50
+  // Image 1 100x100: points at x = 10 and 40 land at 60 and 90 (inside), x = 60 -> 110 (outside).
+  const std::vector<cv::KeyPoint> a = {Kp(10, 10), Kp(40, 10), Kp(60, 10)};
+  // Image 2: x = 60 -> 10 (inside image 1), x = 20 -> -30 (outside).
+  const std::vector<cv::KeyPoint> b = {Kp(60, 10), Kp(20, 10)};
+  EXPECT_EQ(CountCovisible(a, {100, 100}, b, {100, 100}, T), 1);
+  EXPECT_EQ(CountCovisible(a, {100, 100}, {}, {100, 100}, T), 0);
+}
+
+TEST(CountCorrespondences, RadiusIsStrictAndCapped) {
+  const cv::Matx33d I = cv::Matx33d::eye();
+  const std::vector<cv::KeyPoint> a = {Kp(0, 0), Kp(10, 0), Kp(20, 0), Kp(100, 100)};
+  const std::vector<cv::KeyPoint> b = {Kp(2.9f, 0), Kp(13, 0), Kp(21, 1)};
+  EXPECT_EQ(CountCorrespondences(a, b, I, 3.0), 2);  // 0 -> 2.9 and 20 -> (21,1); 10 -> 13 is exactly 3
+  const std::vector<cv::KeyPoint> one = {Kp(1, 0)};
+  EXPECT_EQ(CountCorrespondences(a, one, I, 3.0), 1);  // capped at |kps2|
+  EXPECT_EQ(CountCorrespondences({}, b, I, 3.0), 0);
+  EXPECT_THROW(CountCorrespondences(a, b, I, 0.0), std::invalid_argument);
+}
+
+TEST(RankedMatchAp, HandComputed) {
+  // Ranked by distance: c(0.1) w(0.2) c(0.3) -> precisions 1 and 2/3 at the hits.
+  EXPECT_NEAR(RankedMatchAp({0.3f, 0.1f, 0.2f}, {1, 1, 0}, 2), (1.0 + 2.0 / 3.0) / 2.0, 1e-12);
+  // Four positives exist but only two are retrieved: recall caps the area.
+  EXPECT_NEAR(RankedMatchAp({0.3f, 0.1f, 0.2f}, {1, 1, 0}, 4), (1.0 + 2.0 / 3.0) / 4.0, 1e-12);
+  EXPECT_DOUBLE_EQ(RankedMatchAp({1.f, 2.f}, {1, 1}, 0), 1.0);  // positives clamped up
+  EXPECT_DOUBLE_EQ(RankedMatchAp({1.f}, {0}, 5), 0.0);
+  EXPECT_DOUBLE_EQ(RankedMatchAp({}, {}, 5), 0.0);
+  // Ties keep the input order: w then c at equal distance -> precision 1/2.
+  EXPECT_DOUBLE_EQ(RankedMatchAp({1.f, 1.f}, {0, 1}, 1), 0.5);
+  EXPECT_THROW(RankedMatchAp({1.f}, {}, 1), std::invalid_argument);
+}
+
+TEST(EvaluatePairMatches, HandComputedPair) {
+  const cv::Matx33d I = cv::Matx33d::eye();
+  const std::vector<cv::KeyPoint> a = {Kp(10, 10), Kp(20, 20), Kp(30, 30), Kp(40, 40)};
+  const std::vector<cv::KeyPoint> b = {Kp(10.5f, 10), Kp(22, 20), Kp(30, 36), Kp(80, 80)};
+  // Errors 0.5, 2, 6, and 40 (a3 -> b3? no: a3 matched to b0 -> |(40,40)-(10.5,10)|).
+  const std::vector<cv::DMatch> m = {{0, 0, 5.f}, {1, 1, 10.f}, {2, 2, 1.f}, {3, 0, 20.f}};
+  MatchingMetricOptions options;
+  const PairMatchingResult r = EvaluatePairMatches(a, {100, 100}, b, {100, 100}, m, I, options);
+  EXPECT_EQ(r.matches, 4);
+  EXPECT_EQ(r.correct, 2);
+  EXPECT_EQ(r.covisible, 4);
+  EXPECT_EQ(r.correspondences, 2);  // a0 and a1 have a keypoint within 3 px
+  EXPECT_DOUBLE_EQ(r.mma[0], 0.25);  // < 1 px: only 0.5
+  EXPECT_DOUBLE_EQ(r.mma[2], 0.5);   // < 3 px
+  EXPECT_DOUBLE_EQ(r.mma[6], 0.75);  // < 7 px includes 6
+  EXPECT_DOUBLE_EQ(r.matching_score, 0.5);
+  // Ranked: m2 (wrong), m0 (correct, p=1/2), m1 (correct, p=2/3), m3 -> AP = (1/2 + 2/3) / 2.
+  EXPECT_NEAR(r.ap, (0.5 + 2.0 / 3.0) / 2.0, 1e-12);
+  const PairMatchingResult empty = EvaluatePairMatches({}, {100, 100}, b, {100, 100}, {}, I, options);
+  EXPECT_EQ(empty.matches, 0);
+  EXPECT_DOUBLE_EQ(empty.mma[9], 0.0);
+}
+
+TEST(SummarizeMatching, AveragesAndCountsHomographySuccess) {
+  MatchingMetricOptions options;
+  options.thresholds_px = {3};
+  PairMatchingResult p1, p2;
+  p1.mma = {1.0};
+  p2.mma = {0.5};
+  p1.corner_error_px = 0.5;
+  p2.corner_error_px = std::numeric_limits<double>::infinity();
+  p1.ms = 10;
+  p2.ms = 30;
+  p1.matching_score = 0.2;
+  p2.matching_score = 0.4;
+  const MatchingSummary s = SummarizeMatching({p1, p2}, options);
+  EXPECT_EQ(s.pairs, 2);
+  EXPECT_DOUBLE_EQ(s.mma[0], 0.75);
+  EXPECT_DOUBLE_EQ(s.homography_acc[0], 0.5);
+  EXPECT_DOUBLE_EQ(s.homography_acc[2], 0.5);
+  EXPECT_DOUBLE_EQ(s.ms_per_image, 10.0);
+  EXPECT_NEAR(s.matching_score, 0.3, 1e-12);
+  EXPECT_EQ(SummarizeMatching({}, options).pairs, 0);
+}
+
+}  // namespace
+}  // namespace lowvis

@@ -1,0 +1,101 @@
+// Description time of our learned descriptors vs OpenCV's ORB and SIFT
+// descriptors on the same 2000 ORB keypoints, one thread, median of repeats.
+// Usage: lowvis_learned_speed IMAGE [TABLE_DIR]  (tables: compiled-in ones, or
+// random ones when not compiled in, which time the same code).
+#include <algorithm>
+#include <cstdio>
+#include <ctime>
+#include <iostream>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "lowvis/core/image.h"
+#include "lowvis/core/rng.h"
+#include "lowvis/core/timer.h"
+#include "lowvis/features/descriptor_extractor.h"
+#include "lowvis/features/keypoint_detector.h"
+#include "lowvis/features/learned/learned_descriptor.h"
+
+using namespace lowvis;
+
+static int g_threads = 1;
+
+// CPU time of the calling thread in ms (robust to other load on the machine;
+// single-thread runs only).
+static double ThreadMs() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+static double Median(const DescriptorExtractor& ex, const cv::Mat& img, const std::vector<cv::KeyPoint>& kps, int reps) {
+  std::vector<double> t;
+  for (int r = 0; r < reps + 1; ++r) {
+    std::vector<cv::KeyPoint> k = kps;
+    cv::Mat d;
+    Timer timer;
+    const double c0 = ThreadMs();
+    ex.Compute(img, &k, &d);
+    if (r > 0) t.push_back(g_threads == 1 ? ThreadMs() - c0 : timer.ElapsedMs());
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::cerr << "usage: lowvis_learned_speed IMAGE [WIDTH HEIGHT] [THREADS]\n";
+    return 2;
+  }
+  cv::setNumThreads(1);
+  cv::Mat img = ToGray8(ReadImage(argv[1]), "image");
+  if (argc >= 4) cv::resize(img, img, cv::Size(std::atoi(argv[2]), std::atoi(argv[3])));
+  const int threads = argc >= 5 ? std::atoi(argv[4]) : 1;
+  g_threads = threads;
+  std::vector<cv::KeyPoint> kps;
+  CreateKeypointDetector("orb", 2000)->Detect(img, &kps);
+  const int reps = 15;
+  const double orb = Median(*CreateDescriptorExtractor("orb"), img, kps, reps);
+  const double sift = Median(*CreateDescriptorExtractor("sift"), img, kps, 5);
+  std::printf("%dx%d, %zu ORB keypoints, %d thread(s), %s\nopencv orb  %.2f ms\nopencv sift %.2f ms\n", img.cols,
+              img.rows, kps.size(), threads, threads == 1 ? "thread CPU time" : "wall time", orb, sift);
+  for (const std::string& name : LearnedDescriptorNames()) {
+    std::unique_ptr<DescriptorExtractor> ex;
+    LearnedDescriptorOptions o;
+    o.threads = threads;
+    if (HasEmbeddedTable(name)) {
+      ex = CreateLearnedDescriptor(name, o);
+    } else {
+      Rng rng(1);
+      const int bits = name.find("512") != std::string::npos ? 512 : 256;
+      if (name.rfind("hashsift", 0) == 0) {
+        HashSiftTable t;
+        t.name = name;
+        t.bits = bits;
+        for (int k = 0; k < bits * 129; ++k) t.weights.push_back(static_cast<float>(rng.Normal(0, 1)));
+        ex = std::make_unique<HashSiftExtractor>(t, o);
+      } else {
+        BoxTable t;
+        t.name = name;
+        t.kind = "bad";
+        t.bits = bits;
+        while (static_cast<int>(t.features.size()) < bits) {
+          BoxFeature f;
+          f.r = rng.UniformInt(1, 7);
+          f.x1 = rng.UniformInt(f.r, 31 - f.r);
+          f.y1 = rng.UniformInt(f.r, 31 - f.r);
+          f.x2 = rng.UniformInt(f.r, 31 - f.r);
+          f.y2 = rng.UniformInt(f.r, 31 - f.r);
+          t.features.push_back(f);
+        }
+        ex = std::make_unique<BoxDescriptorExtractor>(t, o);
+      }
+    }
+    const double ms = Median(*ex, img, kps, reps);
+    const bool hs = name.rfind("hashsift", 0) == 0;
+    std::printf("%-13s %.2f ms  (%.2fx %s)%s\n", name.c_str(), ms, ms / (hs ? sift : orb), hs ? "sift" : "orb",
+                HasEmbeddedTable(name) ? "" : "  [random table]");
+  }
+  return 0;
+}

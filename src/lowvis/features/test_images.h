@@ -1,0 +1,43 @@
+// Test-only images for the features tests: a photograph of opencv-doc when
+// installed, else a rendered texture. No data set needed.
+#pragma once
+
+#include <string>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "lowvis/core/rng.h"
+
+namespace lowvis::testing {
+
+// A textured synthetic gray image: random filled rectangles and ellipses of
+// random gray levels, lightly blurred, with noise.
+inline cv::Mat RenderTexture(cv::Size size, uint64_t seed) {
+  Rng rng(seed);
+  cv::Mat img(size, CV_8UC1, cv::Scalar(128));
+  for (int i = 0; i < 400; ++i) {
+    const cv::Point c(rng.UniformInt(0, size.width - 1), rng.UniformInt(0, size.height - 1));
+    const int a = rng.UniformInt(3, 30), b = rng.UniformInt(3, 30);
+    const cv::Scalar v(rng.UniformInt(0, 255));
+    if (rng.UniformInt(0, 1) == 0) {
+      cv::rectangle(img, cv::Rect(c.x, c.y, a, b), v, cv::FILLED);
+    } else {
+      cv::ellipse(img, c, cv::Size(a, b), rng.Uniform(0, 180), 0, 360, v, cv::FILLED, cv::LINE_AA);
+    }
+  }
+  cv::GaussianBlur(img, img, cv::Size(3, 3), 0.8);
+  return img;
+}
+
+// graf1.png of opencv-doc at half size (400 x 320), or RenderTexture(400 x 320).
+inline cv::Mat TexturedImage() {
+  const std::string path = "/usr/share/doc/opencv-doc/examples/data/graf1.png";
+  cv::Mat img = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  if (img.empty()) return RenderTexture(cv::Size(400, 320), 7);
+  cv::resize(img, img, cv::Size(400, 320), 0, 0, cv::INTER_AREA);
+  return img;
+}
+
+}  // namespace lowvis::testing

@@ -1,0 +1,126 @@
+#include "lowvis/match/internal/thread_pool.h"
+
+#include <algorithm>
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <exception>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "lowvis/core/parallel.h"
+
+namespace lowvis::match_internal {
+namespace {
+
+class Pool {
+ public:
+  ~Pool() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    for (std::thread& t : workers_) t.join();
+  }
+
+  // False if another job is running (the caller should fall back).
+  bool TryRun(int begin, int end, int threads, const std::function<void(int)>& fn) {
+    std::unique_lock<std::mutex> busy(busy_, std::try_to_lock);
+    if (!busy.owns_lock()) return false;
+    const int helpers = threads - 1;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      while (static_cast<int>(workers_.size()) < helpers) {
+        // A new worker must see this job: it starts from the current generation.
+        workers_.emplace_back([this, g = generation_] { WorkerLoop(g); });
+      }
+      fn_ = &fn;
+      next_.store(begin);
+      end_ = end;
+      error_ = nullptr;
+      participants_ = helpers;
+      tickets_ = 0;
+      pending_ = helpers;
+      ++generation_;
+    }
+    wake_.notify_all();
+    Work();
+    std::unique_lock<std::mutex> lock(mutex_);
+    done_.wait(lock, [this] { return pending_ == 0; });
+    fn_ = nullptr;
+    if (error_) {
+      std::exception_ptr e = error_;
+      error_ = nullptr;
+      lock.unlock();
+      std::rethrow_exception(e);
+    }
+    return true;
+  }
+
+ private:
+  void Work() {
+    for (;;) {
+      const int i = next_.fetch_add(1);
+      if (i >= end_) return;
+      try {
+        (*fn_)(i);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (!error_) error_ = std::current_exception();
+        next_.store(end_);
+        return;
+      }
+    }
+  }
+
+  void WorkerLoop(uint64_t seen) {
+    for (;;) {
+      bool take = false;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
+        if (stop_) return;
+        seen = generation_;
+        take = tickets_ < participants_;
+        if (take) ++tickets_;
+      }
+      if (!take) continue;
+      Work();
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (--pending_ == 0) done_.notify_one();
+    }
+  }
+
+  std::mutex busy_;   // held by the caller for the whole job
+  std::mutex mutex_;  // guards the fields below (next_ is atomic)
+  std::condition_variable wake_, done_;
+  std::vector<std::thread> workers_;
+  const std::function<void(int)>* fn_ = nullptr;
+  std::atomic<int> next_{0};
+  int end_ = 0;
+  std::exception_ptr error_;
+  int participants_ = 0, tickets_ = 0, pending_ = 0;
+  uint64_t generation_ = 0;
+  bool stop_ = false;
+};
+
+Pool& GetPool() {
+  static Pool pool;
+  return pool;
+}
+
+}  // namespace
+
+void PoolParallelFor(int begin, int end, int threads, const std::function<void(int)>& fn) {
+  if (end <= begin) return;
+  const int t = std::min(ResolveThreads(threads), end - begin);
+  if (t <= 1) {
+    for (int i = begin; i < end; ++i) fn(i);
+    return;
+  }
+  if (!GetPool().TryRun(begin, end, t, fn)) ParallelFor(begin, end, t, fn);
+}
+
+}  // namespace lowvis::match_internal

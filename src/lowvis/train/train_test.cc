@@ -1,0 +1,123 @@
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "lowvis/eval/data.h"
+#include "lowvis/train/patch_eval.h"
+#include "lowvis/train/patch_mining.h"
+#include "lowvis/train/trainers.h"
+
+namespace lowvis {
+namespace {
+
+// A few YorkUrban images: the first four for training, the next two held out.
+bool Images(std::vector<std::string>* train, std::vector<std::string>* held_out) {
+  const auto dir = FindDataset("yorkurban");
+  if (!dir) return false;
+  const std::vector<std::string> all = ListImages({*dir});
+  if (all.size() < 6) return false;
+  train->assign(all.begin(), all.begin() + 4);
+  held_out->assign(all.begin() + 4, all.begin() + 6);
+  return true;
+}
+
+const std::vector<BoxFeature> kGoldenBad = {
+    {14, 19, 15, 20, 3, -2.15f}, {10, 23, 17, 15, 3, -38.55f}, {16, 8, 14, 18, 6, 7.15f}, {20, 15, 26, 11, 5, -4.05f}};
+
+MiningOptions SmallMining(int threads) {
+  MiningOptions m;
+  m.views = 2;
+  m.max_keypoints = 600;
+  m.max_points_per_image = 300;
+  m.threads = threads;
+  return m;
+}
+
+TrainingOptions SmallTraining(int threads) {
+  TrainingOptions o;
+  o.bits = 256;
+  o.seed = 5;
+  o.threads = threads;
+  o.pairs = 1500;
+  o.candidate_pairs = 16;
+  o.triplets = 600;
+  o.steps = 150;
+  o.validate_every = 128;
+  o.progress = false;
+  return o;
+}
+
+TEST(Training, MiningIsDeterministicAndHasPositives) {
+  std::vector<std::string> train, held;
+  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  const PatchSet a = MinePatches(train, 3, SmallMining(1));
+  const PatchSet b = MinePatches(train, 3, SmallMining(2));
+  ASSERT_GT(a.size(), 500);
+  EXPECT_EQ(a.point, b.point);
+  EXPECT_EQ(cv::norm(a.patches, b.patches, cv::NORM_L1), 0.0);
+  const PatchPairs p = SamplePairs(a, 100, 500, 1);
+  EXPECT_EQ(p.size(), 600);
+}
+
+TEST(Training, BadIsDeterministicLowersItsLossAndSeparatesHeldOut) {
+  std::vector<std::string> train, held;
+  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  const PatchSet tr = MinePatches(train, 3, SmallMining(2));
+  const PatchSet va = MinePatches(held, 4, SmallMining(2));
+  TrainingLog log1, log2;
+  const BoxTable t1 = TrainBad(tr, &va, SmallTraining(1), &log1);
+  const BoxTable t2 = TrainBad(tr, nullptr, SmallTraining(2), &log2);
+  ASSERT_EQ(t1.features.size(), 256u);
+  for (size_t k = 0; k < 256; ++k) ASSERT_TRUE(t1.features[k] == t2.features[k]) << "feature " << k;
+  // Golden first features of this short run (seed 5): a change of the miner
+  // or the trainer that alters the selection shows up here.
+  const std::vector<BoxFeature> golden = kGoldenBad;
+  for (size_t k = 0; k < golden.size(); ++k) {
+    const BoxFeature& f = t1.features[k];
+    EXPECT_TRUE(f == golden[k]) << "feature " << k << ": {" << f.x1 << ", " << f.y1 << ", " << f.x2 << ", "
+                                << f.y2 << ", " << f.r << ", " << f.threshold << "f}";
+  }
+  for (size_t k = 0; k < log1.loss.size(); ++k) EXPECT_LE(log1.loss[k], log1.loss_before[k] + 1e-12);
+  EXPECT_LT(log1.loss.back(), log1.loss_before.front());
+  ASSERT_FALSE(log1.validation.empty());
+  const PatchScores s = log1.validation.back().second;
+  EXPECT_LT(s.fpr95, 0.5) << "chance is 0.95";
+  EXPECT_GT(s.verification_ap, 0.5) << "chance is 1/6";
+}
+
+TEST(Training, BeblidIsDeterministicAndItsLossDecreases) {
+  std::vector<std::string> train, held;
+  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  const PatchSet tr = MinePatches(train, 3, SmallMining(2));
+  const PatchSet va = MinePatches(held, 4, SmallMining(2));
+  TrainingLog log1, log2;
+  TrainingOptions o = SmallTraining(1);
+  const BoxTable t1 = TrainBeblid(tr, &va, o, &log1);
+  o.threads = 2;
+  const BoxTable t2 = TrainBeblid(tr, nullptr, o, &log2);
+  for (size_t k = 0; k < 256; ++k) ASSERT_TRUE(t1.features[k] == t2.features[k]) << "feature " << k;
+  for (size_t k = 1; k < log1.loss.size(); ++k) EXPECT_LE(log1.loss[k], log1.loss[k - 1] + 1e-12);
+  EXPECT_LT(log1.validation.back().second.fpr95, 0.5);
+}
+
+TEST(Training, HashSiftLossDecreasesAndSeparatesHeldOut) {
+  std::vector<std::string> train, held;
+  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  const PatchSet tr = MinePatches(train, 3, SmallMining(2));
+  const PatchSet va = MinePatches(held, 4, SmallMining(2));
+  TrainingLog log;
+  TrainingOptions o = SmallTraining(2);
+  o.lr = 0.003;
+  const HashSiftTable t = TrainHashSift(tr, &va, o, &log);
+  EXPECT_EQ(t.weights.size(), 256u * 129u);
+  double first = 0, last = 0;
+  for (int k = 0; k < 20; ++k) {
+    first += log.loss[static_cast<size_t>(k)];
+    last += log.loss[log.loss.size() - 1 - static_cast<size_t>(k)];
+  }
+  EXPECT_LT(last, first);
+  EXPECT_LT(log.validation.back().second.fpr95, 0.5);
+}
+
+}  // namespace
+}  // namespace lowvis
