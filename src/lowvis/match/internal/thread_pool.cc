@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <exception>
@@ -20,6 +21,7 @@ class Pool {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       stop_ = true;
+      stopping_.store(true, std::memory_order_release);
     }
     wake_.notify_all();
     for (std::thread& t : workers_) t.join();
@@ -43,10 +45,15 @@ class Pool {
       participants_ = helpers;
       tickets_ = 0;
       pending_ = helpers;
+      pending_atomic_.store(helpers, std::memory_order_release);
       ++generation_;
+      posted_.store(generation_, std::memory_order_release);
     }
     wake_.notify_all();
     Work();
+    // Spin briefly for the helpers before sleeping: a condition-variable
+    // wake-up costs tens of microseconds, a sizeable part of a 0.4 ms job.
+    SpinUntil([this] { return pending_atomic_.load(std::memory_order_acquire) == 0; });
     std::unique_lock<std::mutex> lock(mutex_);
     done_.wait(lock, [this] { return pending_ == 0; });
     fn_ = nullptr;
@@ -75,9 +82,25 @@ class Pool {
     }
   }
 
+  // Spins (yielding) for at most kSpin while !done(); returns done().
+  template <typename F>
+  static bool SpinUntil(F done) {
+    constexpr auto kSpin = std::chrono::microseconds(200);
+    const auto until = std::chrono::steady_clock::now() + kSpin;
+    while (!done()) {
+      if (std::chrono::steady_clock::now() >= until) return false;
+      std::this_thread::yield();
+    }
+    return true;
+  }
+
   void WorkerLoop(uint64_t seen) {
     for (;;) {
       bool take = false;
+      // The next job usually follows soon: spin before sleeping.
+      SpinUntil([&] {
+        return posted_.load(std::memory_order_acquire) != seen || stopping_.load(std::memory_order_acquire);
+      });
       {
         std::unique_lock<std::mutex> lock(mutex_);
         wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
@@ -89,7 +112,9 @@ class Pool {
       if (!take) continue;
       Work();
       std::lock_guard<std::mutex> lock(mutex_);
-      if (--pending_ == 0) done_.notify_one();
+      --pending_;
+      pending_atomic_.store(pending_, std::memory_order_release);
+      if (pending_ == 0) done_.notify_one();
     }
   }
 
@@ -104,6 +129,10 @@ class Pool {
   int participants_ = 0, tickets_ = 0, pending_ = 0;
   uint64_t generation_ = 0;
   bool stop_ = false;
+  // Lock-free mirrors of generation_, stop_ and pending_ for the spin phases.
+  std::atomic<uint64_t> posted_{0};
+  std::atomic<bool> stopping_{false};
+  std::atomic<int> pending_atomic_{0};
 };
 
 Pool& GetPool() {
