@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "bench_image.h"
 #include "lowvis/eval/data.h"
 #include "lowvis/features/descriptor_extractor.h"
 #include "lowvis/features/keypoint_detector.h"
@@ -17,26 +18,8 @@ namespace {
 constexpr int kFeatures = 2000;
 
 const cv::Mat& TestImage() {
-  static const cv::Mat image = [] {
-    cv::setNumThreads(1);
-    const std::string york = lowvis::DataRoot() + "/yorkurban/P1020177/P1020177.jpg";
-    cv::Mat m = cv::imread(york, cv::IMREAD_GRAYSCALE);
-    if (m.empty()) {
-      m = cv::imread("/usr/share/doc/opencv-doc/examples/data/building.jpg", cv::IMREAD_GRAYSCALE);
-      if (!m.empty()) cv::resize(m, m, cv::Size(640, 480), 0, 0, cv::INTER_AREA);
-    }
-    if (m.empty()) {
-      m = cv::Mat(480, 640, CV_8UC1, cv::Scalar(30));
-      cv::RNG rng(1);
-      for (int i = 0; i < 300; ++i) {
-        cv::rectangle(m, {rng.uniform(0, 640), rng.uniform(0, 480)},
-                      {rng.uniform(0, 640), rng.uniform(0, 480)}, cv::Scalar(rng.uniform(0, 255)),
-                      cv::FILLED);
-      }
-    }
-    return m;
-  }();
-  return image;
+  cv::setNumThreads(1);
+  return lowvis::bench::TestImage();
 }
 
 void BM_Detect(benchmark::State& state, const char* name) {

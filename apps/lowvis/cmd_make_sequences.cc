@@ -3,7 +3,6 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
-#include <set>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -12,6 +11,7 @@
 #include "lowvis/core/error.h"
 #include "lowvis/core/image.h"
 #include "lowvis/eval/sequences.h"
+#include "lowvis/train/patch_mining.h"
 
 namespace lowvis::cli {
 namespace {
@@ -25,38 +25,9 @@ struct MakeSequencesArgs {
   bool force = false;
 };
 
-bool IsImageFile(const fs::path& p) {
-  std::string ext = p.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  static const std::set<std::string> kExt = {".jpg", ".jpeg", ".png", ".ppm", ".pgm", ".bmp", ".tif", ".tiff"};
-  return kExt.count(ext) > 0;
-}
-
-// Image files of every DIR (sorted, recursive) or the files themselves.
-std::vector<std::string> CollectImages(const std::vector<std::string>& inputs) {
-  std::vector<std::string> files;
-  for (const std::string& in : inputs) {
-    std::error_code ec;
-    if (fs::is_directory(in, ec)) {
-      std::vector<std::string> found;
-      for (const auto& e : fs::recursive_directory_iterator(in, ec)) {
-        if (e.is_regular_file() && IsImageFile(e.path())) found.push_back(e.path().string());
-      }
-      if (ec) throw IoError(in, "cannot list directory: " + ec.message());
-      std::sort(found.begin(), found.end());
-      files.insert(files.end(), found.begin(), found.end());
-    } else if (fs::is_regular_file(in, ec)) {
-      files.push_back(in);
-    } else {
-      throw IoError(in, "no such file or directory");
-    }
-  }
-  return files;
-}
-
 int RunMakeSequences(const MakeSequencesArgs& args) {
   if (args.count < 0) throw UsageError("--count: expected >= 0, got " + std::to_string(args.count));
-  const std::vector<std::string> files = CollectImages(args.images);
+  const std::vector<std::string> files = ListImages(args.images);  // recursive, sorted
   if (files.empty()) throw UsageError("--images: no image files found");
   const int count = args.count > 0 ? args.count : static_cast<int>(files.size());
   EnsureDirectory(args.out);

@@ -12,10 +12,10 @@
 #include "lowvis/core/error.h"
 #include "lowvis/core/image.h"
 #include "lowvis/core/timer.h"
-#include "lowvis/eval/place_datasets.h"
 #include "lowvis/features/descriptor_extractor.h"
 #include "lowvis/features/keypoint_detector.h"
 #include "lowvis/place/vocabulary.h"
+#include "lowvis/train/patch_mining.h"
 
 namespace lowvis::cli {
 namespace {
@@ -46,26 +46,7 @@ void DrawProgress(const char* what, size_t done, size_t total, const Timer& time
 
 int RunVocabTrain(const VocabTrainArgs& args) {
   if (!args.force && fs::exists(args.out)) throw IoError(args.out, "exists (pass --force to replace it)");
-  std::vector<std::string> files;
-  for (const std::string& in : args.images) {
-    std::error_code ec;
-    if (fs::is_directory(in, ec)) {
-      // Images of DIR and of its sub-directories, sorted.
-      std::vector<std::string> found = ListImages(in);
-      for (const auto& e : fs::recursive_directory_iterator(in, ec)) {
-        if (e.is_directory()) {
-          const std::vector<std::string> sub = ListImages(e.path().string());
-          found.insert(found.end(), sub.begin(), sub.end());
-        }
-      }
-      std::sort(found.begin(), found.end());
-      files.insert(files.end(), found.begin(), found.end());
-    } else if (fs::is_regular_file(in, ec)) {
-      files.push_back(in);
-    } else {
-      throw IoError(in, "no such file or directory");
-    }
-  }
+  const std::vector<std::string> files = ListImages(args.images);  // recursive, sorted
   if (files.empty()) throw UsageError("--images: no image files found");
   const auto extractor = CreateDescriptorExtractor(args.descriptor);
   if (extractor->Norm() != cv::NORM_HAMMING) {
