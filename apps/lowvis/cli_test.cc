@@ -969,3 +969,37 @@ TEST(CliFeatures, BenchNamesAMissingDataset) {
 }
 
 }  // namespace
+
+// ---------------------------------------------------------------------------
+// lowvis place (owner: lowvis_place / eval).
+
+TEST(CliPlace, MetricsJsonReproducesVprBenchAndBadArgumentsAreUsageErrors) {
+  const std::string scores = DataRoot() + "/vprbench_scores";
+  if (!fs::is_directory(scores)) GTEST_SKIP() << scores << " is absent (set LOWVIS_DATA)";
+  TempDir dir;
+  const CliResult r = RunCli({"place", "metrics", "--scores", scores + "/corridor_HOG_scores.csv", "--gt",
+                              scores + "/corridor_groundtruth.csv", "--json", "-"},
+                             dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  json doc;
+  ASSERT_NO_THROW(doc = json::parse(r.out)) << r.out;
+  for (const char* key : {"recall_at", "auc_pr_vprbench", "extended_precision", "r_at_100p_vprbench",
+                          "auc_pr_tutorial_single", "r_at_100p_tutorial_single", "auc_pr_tutorial_multi",
+                          "r_at_100p_tutorial_multi"}) {
+    EXPECT_TRUE(doc.contains(key)) << key;
+  }
+  // expected_metrics.md: corridor HOG R@1 0.4775, AUC-PR (VPR-Bench) 0.6971.
+  EXPECT_NEAR(doc["recall_at"]["1"].get<double>(), 0.4775, 1e-4);
+  EXPECT_NEAR(doc["auc_pr_vprbench"].get<double>(), 0.6971, 1e-4);
+  // A ground truth of another size is a data error naming the file.
+  const CliResult bad = RunCli({"place", "metrics", "--scores", scores + "/corridor_HOG_scores.csv", "--gt",
+                                scores + "/SPEDTEST_groundtruth.csv"},
+                               dir);
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_TRUE(Contains(bad.err, "SPEDTEST_groundtruth.csv")) << bad.err;
+  const CliResult usage = RunCli({"place", "eval", "--dataset", DataRoot() + "/vprbench_corridor", "--sequence",
+                                  "3", "--velocities", "2,1,3"},
+                                 dir);
+  EXPECT_EQ(usage.exit_code, 2) << usage.err;
+  EXPECT_TRUE(Contains(usage.err, "--velocities")) << usage.err;
+}

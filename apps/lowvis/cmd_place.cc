@@ -84,6 +84,7 @@ struct PlaceEvalArgs {
   std::string ref = "ref";
   std::vector<std::string> descriptors = {"hog", "hog-128x64", "gist", "gist-4x8", "sad"};
   int sequence = 0;
+  std::vector<double> velocities = {0.8, 1.25, 5};  // min, max, steps
   int tolerance = 0;
   std::string json;
   std::string plot;
@@ -119,6 +120,10 @@ double QueryTimeMs(const cv::Mat& query, const cv::Mat& refs, int n, GlobalSimil
 
 int RunPlaceEval(const PlaceEvalArgs& args) {
   if (args.sequence < 0) throw UsageError("--sequence: expected >= 0, got " + std::to_string(args.sequence));
+  if (args.velocities.size() != 3 || !(args.velocities[0] > 0) || args.velocities[1] < args.velocities[0] ||
+      args.velocities[2] < 1 || args.velocities[2] != static_cast<int>(args.velocities[2])) {
+    throw UsageError("--velocities: expected MIN,MAX,STEPS with 0 < MIN <= MAX and an integer STEPS >= 1");
+  }
   for (const std::string& d : args.descriptors) {
     const auto names = GlobalDescriptorNames();
     if (std::find(names.begin(), names.end(), d) == names.end()) {
@@ -196,6 +201,9 @@ int RunPlaceEval(const PlaceEvalArgs& args) {
     if (args.sequence > 0) {
       SequenceMatchingOptions o;
       o.length = args.sequence;
+      o.min_velocity = args.velocities[0];
+      o.max_velocity = args.velocities[1];
+      o.velocity_steps = static_cast<int>(args.velocities[2]);
       Timer ts;
       const SimilarityMatrix seq = SequenceMatch(S, o);
       const double seq_us = match_us + ts.ElapsedMs() * 1000.0 / (static_cast<double>(S.queries) * S.references);
@@ -214,13 +222,16 @@ int RunPlaceEval(const PlaceEvalArgs& args) {
   if (args.layout == "samename") {
     command += " --query " + args.query + " --ref " + args.ref + " --tolerance " + std::to_string(args.tolerance);
   }
-  if (args.sequence > 0) command += " --sequence " + std::to_string(args.sequence);
+  if (args.sequence > 0) {
+    command += " --sequence " + std::to_string(args.sequence) + " --velocities " + FormatDouble(args.velocities[0], 2) +
+               "," + FormatDouble(args.velocities[1], 2) + "," + std::to_string(static_cast<int>(args.velocities[2]));
+  }
   std::cout << "### " << args.dataset << " (" << data.queries.size() << " queries, " << data.references.size()
             << " references)\n\n"
             << table.ToString()
             << "\nencode ms: median per query image (read excluded), 1 thread; match us/pair: similarity matrix "
                "time / (queries x references) (VPR-Bench's matching time per descriptor pair); +seqL adds "
-               "sequence matching (L frames, velocities 0.8-1.25).\n\n### Query time against N references\n\n"
+               "sequence matching (L frames, --velocities).\n\n### Query time against N references\n\n"
             << scaling.ToString() << "\nReproduce: " << command << "\n";
   if (!args.plot.empty()) {
     const std::string stem = fs::path(args.dataset).filename().string();
@@ -253,6 +264,11 @@ void AddPlaceCommand(CLI::App& app, Action* action) {
       ->delimiter(',')
       ->capture_default_str();
   eval->add_option("--sequence", eval_args->sequence, "Also score sequence matching with L frames (0 = off)")
+      ->capture_default_str();
+  eval->add_option("--velocities", eval_args->velocities,
+                   "Sequence matching velocities MIN,MAX,STEPS (reference frames per query frame)")
+      ->delimiter(',')
+      ->expected(3)
       ->capture_default_str();
   eval->add_option("--tolerance", eval_args->tolerance, "Frames of tolerance (samename layout)")->capture_default_str();
   eval->add_option("--json", eval_args->json, "Write {command, results: [...]} to FILE or '-'");
