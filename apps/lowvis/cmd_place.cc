@@ -31,6 +31,20 @@ struct PlaceMetricsArgs {
   bool force = false;
 };
 
+// The metric keys of `place metrics --json` (also each row of `place eval --json`).
+nlohmann::json MetricsJson(const PlaceMetrics& m) {
+  return {{"recall_at", {{"1", m.recall_at_1}, {"5", m.recall_at_5}, {"10", m.recall_at_10}, {"20", m.recall_at_20}}},
+          {"auc_pr_vprbench", m.auc_pr_vprbench},
+          {"extended_precision", m.extended_precision},
+          {"r_at_100p_vprbench", m.r_at_100p_vprbench},
+          {"auc_pr_tutorial_single", m.auc_pr_tutorial_single},
+          {"r_at_100p_tutorial_single", m.r_at_100p_tutorial_single},
+          {"auc_pr_tutorial_multi", m.auc_pr_tutorial_multi},
+          {"r_at_100p_tutorial_multi", m.r_at_100p_tutorial_multi},
+          {"auc_pr_exact_single", m.auc_pr_exact_single},
+          {"r_at_100p_exact_single", m.r_at_100p_exact_single}};
+}
+
 int RunPlaceMetrics(const PlaceMetricsArgs& args) {
   const SimilarityMatrix S = ReadSimilarityCsv(args.scores);
   const PlaceGroundTruth gt = ReadPlaceGroundTruthCsv(args.gt);
@@ -61,18 +75,7 @@ int RunPlaceMetrics(const PlaceMetricsArgs& args) {
             << "\nReproduce: lowvis place metrics --scores " << args.scores << " --gt " << args.gt << "\n";
   to_stderr.Restore();
   if (!args.json.empty()) {
-    const nlohmann::json out = {
-        {"recall_at", {{"1", m.recall_at_1}, {"5", m.recall_at_5}, {"10", m.recall_at_10}, {"20", m.recall_at_20}}},
-        {"auc_pr_vprbench", m.auc_pr_vprbench},
-        {"extended_precision", m.extended_precision},
-        {"r_at_100p_vprbench", m.r_at_100p_vprbench},
-        {"auc_pr_tutorial_single", m.auc_pr_tutorial_single},
-        {"r_at_100p_tutorial_single", m.r_at_100p_tutorial_single},
-        {"auc_pr_tutorial_multi", m.auc_pr_tutorial_multi},
-        {"r_at_100p_tutorial_multi", m.r_at_100p_tutorial_multi},
-        {"auc_pr_exact_single", m.auc_pr_exact_single},
-        {"r_at_100p_exact_single", m.r_at_100p_exact_single}};
-    WriteJsonOutput(args.json, out, args.force);
+    WriteJsonOutput(args.json, MetricsJson(m), args.force);
   }
   return kExitOk;
 }
@@ -91,18 +94,6 @@ struct PlaceEvalArgs {
   bool force = false;
 };
 
-nlohmann::json MetricsJson(const PlaceMetrics& m) {
-  return {{"recall_at", {{"1", m.recall_at_1}, {"5", m.recall_at_5}, {"10", m.recall_at_10}, {"20", m.recall_at_20}}},
-          {"auc_pr_vprbench", m.auc_pr_vprbench},
-          {"extended_precision", m.extended_precision},
-          {"r_at_100p_vprbench", m.r_at_100p_vprbench},
-          {"auc_pr_tutorial_single", m.auc_pr_tutorial_single},
-          {"r_at_100p_tutorial_single", m.r_at_100p_tutorial_single},
-          {"auc_pr_tutorial_multi", m.auc_pr_tutorial_multi},
-          {"r_at_100p_tutorial_multi", m.r_at_100p_tutorial_multi},
-          {"auc_pr_exact_single", m.auc_pr_exact_single},
-          {"r_at_100p_exact_single", m.r_at_100p_exact_single}};
-}
 
 // Median time (ms) of one query against `n` references (rows of `refs` tiled).
 double QueryTimeMs(const cv::Mat& query, const cv::Mat& refs, int n, GlobalSimilarity kind) {
