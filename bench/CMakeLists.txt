@@ -10,3 +10,11 @@ foreach(layer vp features match)
       DEPS lowvis_${layer} lowvis_eval)
   endif()
 endforeach()
+
+if(TARGET lowvis_place)
+  lowvis_add_benchmark(lowvis_place_benchmark
+    SOURCES place_benchmark.cc
+    DEPS lowvis_place lowvis_eval)
+  target_compile_definitions(lowvis_place_benchmark PRIVATE
+    LOWVIS_DEFAULT_VOCABULARY="${PROJECT_SOURCE_DIR}/data/vocabulary/orb.lvvoc")
+endif()

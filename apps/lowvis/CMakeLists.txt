@@ -18,3 +18,7 @@ foreach(layer lowvis_geometry lowvis_features lowvis_learned lowvis_vp lowvis_ma
     target_link_libraries(lowvis PRIVATE ${layer})
   endif()
 endforeach()
+
+# The default vocabulary of `place eval` (trained by scripts/train_vocabulary.sh).
+target_compile_definitions(lowvis PRIVATE
+  LOWVIS_DEFAULT_VOCABULARY="${PROJECT_SOURCE_DIR}/data/vocabulary/orb.lvvoc")

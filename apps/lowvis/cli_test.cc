@@ -1003,3 +1003,134 @@ TEST(CliPlace, MetricsJsonReproducesVprBenchAndBadArgumentsAreUsageErrors) {
   EXPECT_EQ(usage.exit_code, 2) << usage.err;
   EXPECT_TRUE(Contains(usage.err, "--velocities")) << usage.err;
 }
+
+namespace {
+
+// A 96x64 random texture, different for every seed.
+cv::Mat Texture(int seed) {
+  cv::Mat m(64, 96, CV_8UC3);
+  cv::RNG rng(static_cast<uint64_t>(seed) * 7919 + 1);
+  rng.fill(m, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(m, m, cv::Size(5, 5), 1.5);
+  return m;
+}
+
+}  // namespace
+
+TEST(CliPlace, DatabaseBuildQueryAddAndAnInterruptedAdd) {
+  TempDir dir;
+  fs::create_directories(dir.path() / "map");
+  fs::create_directories(dir.path() / "later");
+  for (int i = 0; i < 4; ++i) cv::imwrite((dir.path() / "map" / ("p" + std::to_string(i) + ".png")).string(), Texture(i));
+  for (int i = 4; i < 6; ++i) cv::imwrite((dir.path() / "later" / ("p" + std::to_string(i) + ".png")).string(), Texture(i));
+  const std::string db = (dir.path() / "places.lvdb").string();
+  const CliResult b = RunCli({"place", "build", "--images", "map", "--descriptor", "hog-128x64", "--out", db}, dir);
+  ASSERT_EQ(b.exit_code, 0) << b.err;
+  EXPECT_TRUE(Contains(b.out, "4 places")) << b.out;
+  // Never overwritten without --force.
+  const CliResult again = RunCli({"place", "build", "--images", "map", "--out", db}, dir);
+  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_TRUE(Contains(again.err, db)) << again.err;
+
+  auto query = [&](const std::string& image) {
+    const CliResult q = RunCli({"place", "query", "--db", db, image, "--top", "3", "--json", "-"}, dir);
+    EXPECT_EQ(q.exit_code, 0) << q.err;
+    return json::parse(q.out);
+  };
+  json doc = query("map/p2.png");
+  EXPECT_EQ(doc["descriptor"], "hog-128x64");
+  EXPECT_EQ(doc["places"], 4);
+  ASSERT_EQ(doc["queries"][0]["matches"].size(), 3u);
+  EXPECT_TRUE(Contains(doc["queries"][0]["matches"][0]["label"].get<std::string>(), "p2.png"));
+  EXPECT_NEAR(doc["queries"][0]["matches"][0]["score"].get<double>(), 1.0, 1e-4);
+
+  const CliResult add = RunCli({"place", "add", "--db", db, "later", "map"}, dir);
+  ASSERT_EQ(add.exit_code, 0) << add.err;
+  EXPECT_TRUE(Contains(add.out, "added 2, skipped 4")) << add.out;
+  EXPECT_EQ(query("later/p5.png")["places"], 6);
+
+  // An add interrupted in the middle of its last record: the complete places
+  // are kept, the torn record is reported and replaced by the next add.
+  fs::resize_file(db, fs::file_size(db) - 100);
+  const json torn = query("later/p5.png");
+  EXPECT_EQ(torn["places"], 5);
+  const CliResult repair = RunCli({"place", "add", "--db", db, "later"}, dir);
+  ASSERT_EQ(repair.exit_code, 0) << repair.err;
+  EXPECT_TRUE(Contains(repair.err, "incomplete last record")) << repair.err;
+  EXPECT_TRUE(Contains(repair.out, "added 1, skipped 1")) << repair.out;
+  const json fixed = query("later/p5.png");
+  EXPECT_EQ(fixed["places"], 6);
+  EXPECT_TRUE(Contains(fixed["queries"][0]["matches"][0]["label"].get<std::string>(), "p5.png"));
+
+  // Corruption inside the file is an error naming the database.
+  {
+    std::fstream f(db, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(80);
+    f.put('\x7f');
+  }
+  const CliResult bad = RunCli({"place", "query", "--db", db, "map/p0.png"}, dir);
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_TRUE(Contains(bad.err, db)) << bad.err;
+  const CliResult missing = RunCli({"place", "query", "--db", "nope.lvdb", "map/p0.png"}, dir);
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_TRUE(Contains(missing.err, "nope.lvdb")) << missing.err;
+}
+
+TEST(CliPlace, MetricsFromGtHardAndGtSoftMatrices) {
+  TempDir dir;
+  // 3 queries x 4 references. Query 0 -> ref 0, query 1 -> ref 2, query 2 -> none.
+  WriteFile(dir.path() / "S.csv", "# q x r\n0.9,0.1,0.2,0.3\n0.8,0.1,0.7,0.2\n0.1,0.2,0.3,0.4\n");
+  WriteFile(dir.path() / "gt.csv", "0,0\n1,2\n2,-1\n");
+  // The same ground truth as a references x queries matrix; GTsoft also
+  // accepts ref 0 for query 1 (so its 0.8 is ignored, not a false match).
+  WriteFile(dir.path() / "hard.csv", "1,0,0\n0,0,0\n0,1,0\n0,0,0\n");
+  WriteFile(dir.path() / "soft.csv", "1,1,0\n0,0,0\n0,1,0\n0,0,0\n");
+  auto metrics = [&](const std::vector<std::string>& gt) {
+    std::vector<std::string> args = {"place", "metrics", "--scores", "S.csv", "--json", "-"};
+    args.insert(args.end(), gt.begin(), gt.end());
+    const CliResult r = RunCli(args, dir);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return json::parse(r.out);
+  };
+  const json a = metrics({"--gt", "gt.csv"});
+  const json h = metrics({"--gt-hard", "hard.csv"});
+  EXPECT_EQ(a, h);
+  // Query 1's top-1 is ref 0 (0.8): wrong with GThard, so R@1 = 1/2 ...
+  EXPECT_NEAR(h["recall_at"]["1"].get<double>(), 0.5, 1e-12);
+  // ... and with GTsoft that entry is ignored, so ref 2 becomes its top-1.
+  const json s = metrics({"--gt-hard", "hard.csv", "--gt-soft", "soft.csv"});
+  EXPECT_NEAR(s["recall_at"]["1"].get<double>(), 1.0, 1e-12);
+  // Usage and data errors.
+  const CliResult both = RunCli({"place", "metrics", "--scores", "S.csv", "--gt", "gt.csv", "--gt-hard", "hard.csv"}, dir);
+  EXPECT_EQ(both.exit_code, 2);
+  WriteFile(dir.path() / "small.csv", "1,0\n0,1\n");
+  const CliResult size = RunCli({"place", "metrics", "--scores", "S.csv", "--gt-hard", "small.csv"}, dir);
+  EXPECT_EQ(size.exit_code, 1);
+  EXPECT_TRUE(Contains(size.err, "small.csv")) << size.err;
+  WriteFile(dir.path() / "two.csv", "1,0,0\n0,0,0\n0,2,0\n0,0,0\n");
+  const CliResult two = RunCli({"place", "metrics", "--scores", "S.csv", "--gt-hard", "two.csv"}, dir);
+  EXPECT_EQ(two.exit_code, 1);
+  EXPECT_TRUE(Contains(two.err, "expected 0 or 1")) << two.err;
+}
+
+TEST(CliPlace, EvalBowAndRepositoryRowsOnCorridor) {
+  const std::string corridor = DataRoot() + "/vprbench_corridor";
+  if (!fs::is_directory(corridor)) GTEST_SKIP() << corridor << " is absent (set LOWVIS_DATA)";
+  TempDir dir;
+  const CliResult r =
+      RunCli({"place", "eval", "--dataset", corridor, "--descriptors", "bow-orb,gfr-orb", "--json", "-"}, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json doc = json::parse(r.out);
+  ASSERT_EQ(doc["results"].size(), 2u);
+  for (const json& row : doc["results"]) {
+    // Far above chance (5 true references of 111: R@1 about 0.045).
+    EXPECT_GT(row["recall_at"]["1"].get<double>(), 0.25) << row["descriptor"];
+    EXPECT_GT(row["encoding_ms"].get<double>(), 0.0);
+  }
+  const CliResult novoc = RunCli(
+      {"place", "eval", "--dataset", corridor, "--descriptors", "bow-orb", "--vocabulary", "missing.lvvoc"}, dir);
+  EXPECT_EQ(novoc.exit_code, 1);
+  EXPECT_TRUE(Contains(novoc.err, "missing.lvvoc")) << novoc.err;
+  const CliResult unknown = RunCli({"place", "eval", "--dataset", corridor, "--descriptors", "bow-sift"}, dir);
+  EXPECT_NE(unknown.exit_code, 0);
+}

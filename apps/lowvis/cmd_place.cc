@@ -1,6 +1,9 @@
-// lowvis place ...: visual place recognition. `place metrics` computes every
-// VPR metric of a similarity matrix computed elsewhere.
+// lowvis place ...: visual place recognition. `place eval` measures methods on
+// a dataset, `place metrics` computes every VPR metric of a similarity matrix
+// computed elsewhere, and `place build|add|query` keep a persistent database.
 #include <algorithm>
+#include <cstdio>
+#include <set>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -14,11 +17,14 @@
 #include "lowvis/core/image.h"
 #include "lowvis/core/timer.h"
 #include "lowvis/eval/place_datasets.h"
+#include "lowvis/eval/place_runs.h"
 #include "lowvis/eval/plot.h"
 #include "lowvis/eval/report.h"
 #include "lowvis/eval/vpr_metrics.h"
 #include "lowvis/place/global_descriptor.h"
+#include "lowvis/place/place_database.h"
 #include "lowvis/place/sequence_matching.h"
+#include "lowvis/train/patch_mining.h"
 
 namespace lowvis::cli {
 namespace {
@@ -27,6 +33,8 @@ namespace fs = std::filesystem;
 struct PlaceMetricsArgs {
   std::string scores;
   std::string gt;
+  std::string gt_hard;
+  std::string gt_soft;
   std::string json;
   bool force = false;
 };
@@ -46,10 +54,32 @@ nlohmann::json MetricsJson(const PlaceMetrics& m) {
 }
 
 int RunPlaceMetrics(const PlaceMetricsArgs& args) {
-  const SimilarityMatrix S = ReadSimilarityCsv(args.scores);
-  const PlaceGroundTruth gt = ReadPlaceGroundTruthCsv(args.gt);
+  if (args.gt.empty() == args.gt_hard.empty()) throw UsageError("give exactly one of --gt and --gt-hard");
+  if (!args.gt_soft.empty() && args.gt_hard.empty()) throw UsageError("--gt-soft needs --gt-hard");
+  SimilarityMatrix S = ReadSimilarityCsv(args.scores);
+  PlaceGroundTruth gt;
+  const std::string gt_path = args.gt.empty() ? args.gt_hard : args.gt;
+  if (!args.gt.empty()) {
+    gt = ReadPlaceGroundTruthCsv(args.gt);
+  } else {
+    const GroundTruthMatrix hard = ReadGroundTruthMatrix(args.gt_hard);
+    if (hard.queries != S.queries || hard.references != S.references) {
+      throw IoError(args.gt_hard, "a " + std::to_string(hard.references) + "x" + std::to_string(hard.queries) +
+                                      " matrix (references x queries), but " + args.scores + " is " +
+                                      std::to_string(S.queries) + " queries x " + std::to_string(S.references) +
+                                      " references");
+    }
+    gt = GroundTruthFromMatrix(hard);
+    if (!args.gt_soft.empty()) {
+      const GroundTruthMatrix soft = ReadGroundTruthMatrix(args.gt_soft);
+      if (soft.queries != hard.queries || soft.references != hard.references) {
+        throw IoError(args.gt_soft, "size differs from " + args.gt_hard);
+      }
+      IgnoreSoftOnlyEntries(hard, soft, &S);
+    }
+  }
   if (gt.size() != static_cast<size_t>(S.queries)) {
-    throw IoError(args.gt, std::to_string(gt.size()) + " queries, but " + args.scores + " has " +
+    throw IoError(gt_path, std::to_string(gt.size()) + " queries, but " + args.scores + " has " +
                                std::to_string(S.queries) + " rows");
   }
   const PlaceMetrics m = ComputePlaceMetrics(S, gt);
@@ -72,7 +102,9 @@ int RunPlaceMetrics(const PlaceMetricsArgs& args) {
   row("AUC-PR", "single, every threshold (exact)", m.auc_pr_exact_single);
   row("R@100P", "single, every threshold (exact)", m.r_at_100p_exact_single);
   std::cout << S.queries << " queries x " << S.references << " references\n\n" << t.ToString()
-            << "\nReproduce: lowvis place metrics --scores " << args.scores << " --gt " << args.gt << "\n";
+            << "\nReproduce: lowvis place metrics --scores " << args.scores
+            << (args.gt.empty() ? " --gt-hard " + args.gt_hard : " --gt " + args.gt)
+            << (args.gt_soft.empty() ? "" : " --gt-soft " + args.gt_soft) << "\n";
   to_stderr.Restore();
   if (!args.json.empty()) {
     WriteJsonOutput(args.json, MetricsJson(m), args.force);
@@ -85,29 +117,16 @@ struct PlaceEvalArgs {
   std::string layout = "vprbench";
   std::string query = "query";
   std::string ref = "ref";
-  std::vector<std::string> descriptors = {"hog", "hog-128x64", "gist", "gist-4x8", "sad"};
+  std::vector<std::string> descriptors = {"hog", "hog-128x64", "gist", "gist-4x8", "sad", "bow-orb", "gfr-orb"};
   int sequence = 0;
   std::vector<double> velocities = {0.8, 1.25, 5};  // min, max, steps
   int tolerance = 0;
+  std::string vocabulary = LOWVIS_DEFAULT_VOCABULARY;
+  int max_features = 1000;
   std::string json;
   std::string plot;
   bool force = false;
 };
-
-
-// Median time (ms) of one query against `n` references (rows of `refs` tiled).
-double QueryTimeMs(const cv::Mat& query, const cv::Mat& refs, int n, GlobalSimilarity kind) {
-  cv::Mat tiled(n, refs.cols, CV_32F);
-  for (int i = 0; i < n; ++i) refs.row(i % refs.rows).copyTo(tiled.row(i));
-  std::vector<double> ms;
-  for (int rep = 0; rep < 5; ++rep) {
-    Timer t;
-    const SimilarityMatrix S = ComputeSimilarity(query, tiled, kind);
-    ms.push_back(t.ElapsedMs());
-    if (S.values.empty()) break;
-  }
-  return Summarize(ms).median;
-}
 
 int RunPlaceEval(const PlaceEvalArgs& args) {
   if (args.sequence < 0) throw UsageError("--sequence: expected >= 0, got " + std::to_string(args.sequence));
@@ -116,9 +135,8 @@ int RunPlaceEval(const PlaceEvalArgs& args) {
     throw UsageError("--velocities: expected MIN,MAX,STEPS with 0 < MIN <= MAX and an integer STEPS >= 1");
   }
   for (const std::string& d : args.descriptors) {
-    const auto names = GlobalDescriptorNames();
-    if (std::find(names.begin(), names.end(), d) == names.end()) {
-      throw UsageError("--descriptors: unknown descriptor '" + d + "'");
+    if (!IsPlaceMethod(d)) {
+      throw UsageError("--descriptors: unknown method '" + d + "' (a global descriptor, bow-DESC or gfr-DESC)");
     }
   }
   const PlaceDataset data = args.layout == "vprbench"
@@ -128,12 +146,14 @@ int RunPlaceEval(const PlaceEvalArgs& args) {
   if (!args.plot.empty()) EnsureDirectory(args.plot);
   cv::setNumThreads(1);
   StdoutToStderr to_stderr(args.json == "-");
-  MarkdownTable table({"descriptor", "dims", "R@1", "R@5", "R@10", "R@20", "AUC-PR (VPR-Bench)", "EP",
+  MarkdownTable table({"method", "dims", "R@1", "R@5", "R@10", "R@20", "AUC-PR (VPR-Bench)", "EP",
                        "R@100P (VPR-Bench)", "AUC single (tut.)", "R@100P single (tut.)", "AUC multi (tut.)",
                        "encode ms", "match us/pair"});
-  const std::vector<int> sizes = {1, 10, 100, 1000, 10000};
-  std::vector<std::string> scale_header = {"descriptor"};
-  for (int n : sizes) scale_header.push_back(std::to_string(n) + " refs (ms)");
+  PlaceRunOptions run_options;
+  run_options.vocabulary = args.vocabulary;
+  run_options.max_features = args.max_features;
+  std::vector<std::string> scale_header = {"method"};
+  for (int n : run_options.scaling_sizes) scale_header.push_back(std::to_string(n) + " refs (ms)");
   MarkdownTable scaling(scale_header);
   PlotSpec pr, rn;
   pr.title = "Precision-recall (VPR-Bench, top-1), " + fs::path(args.dataset).filename().string();
@@ -168,27 +188,8 @@ int RunPlaceEval(const PlaceEvalArgs& args) {
     rn.series.push_back(r);
   };
   for (const std::string& name : args.descriptors) {
-    const auto desc = CreateGlobalDescriptor(name);
-    cv::Mat refs(static_cast<int>(data.references.size()), desc->Dimensions(), CV_32F);
-    cv::Mat queries(static_cast<int>(data.queries.size()), desc->Dimensions(), CV_32F);
-    cv::Mat d;
-    for (size_t i = 0; i < data.references.size(); ++i) {
-      desc->Compute(ReadImage(data.references[i], cv::IMREAD_COLOR), &d);
-      d.copyTo(refs.row(static_cast<int>(i)));
-    }
-    std::vector<double> encode;
-    for (size_t i = 0; i < data.queries.size(); ++i) {
-      const cv::Mat img = ReadImage(data.queries[i], cv::IMREAD_COLOR);
-      Timer t;
-      desc->Compute(img, &d);
-      encode.push_back(t.ElapsedMs());
-      d.copyTo(queries.row(static_cast<int>(i)));
-    }
-    Timer t;
-    const SimilarityMatrix S = ComputeSimilarity(queries, refs, desc->Similarity());
-    const double match_us = t.ElapsedMs() * 1000.0 / (static_cast<double>(S.queries) * S.references);
-    const double encode_ms = Summarize(encode).median;
-    add_row(name, desc->Dimensions(), S, data.ground_truth, encode_ms, match_us);
+    const PlaceRun run = RunPlaceMethod(name, data, run_options);
+    add_row(name, run.dims, run.S, data.ground_truth, run.encode_ms, run.match_us_per_pair);
     if (args.sequence > 0) {
       SequenceMatchingOptions o;
       o.length = args.sequence;
@@ -196,16 +197,13 @@ int RunPlaceEval(const PlaceEvalArgs& args) {
       o.max_velocity = args.velocities[1];
       o.velocity_steps = static_cast<int>(args.velocities[2]);
       Timer ts;
-      const SimilarityMatrix seq = SequenceMatch(S, o);
-      const double seq_us = match_us + ts.ElapsedMs() * 1000.0 / (static_cast<double>(S.queries) * S.references);
-      add_row(name + "+seq" + std::to_string(args.sequence), desc->Dimensions(), seq, data.ground_truth, encode_ms,
-              seq_us);
+      const SimilarityMatrix seq = SequenceMatch(run.S, o);
+      const double seq_us =
+          run.match_us_per_pair + ts.ElapsedMs() * 1000.0 / (static_cast<double>(run.S.queries) * run.S.references);
+      add_row(name + "+seq" + std::to_string(args.sequence), run.dims, seq, data.ground_truth, run.encode_ms, seq_us);
     }
     std::vector<std::string> row = {name};
-    for (int n : sizes) {
-      const double bytes = static_cast<double>(n) * desc->Dimensions() * 4;
-      row.push_back(bytes > 512e6 ? "(over 512 MB)" : FormatDouble(QueryTimeMs(queries.row(0), refs, n, desc->Similarity()), 3));
-    }
+    for (double ms : run.query_ms_vs_refs) row.push_back(ms < 0 ? "-" : FormatDouble(ms, 3));
     scaling.AddRow(row);
     std::cerr << "  " << name << ": done\n";
   }
@@ -213,17 +211,24 @@ int RunPlaceEval(const PlaceEvalArgs& args) {
   if (args.layout == "samename") {
     command += " --query " + args.query + " --ref " + args.ref + " --tolerance " + std::to_string(args.tolerance);
   }
+  command += " --descriptors ";
+  for (size_t i = 0; i < args.descriptors.size(); ++i) command += (i ? "," : "") + args.descriptors[i];
   if (args.sequence > 0) {
     command += " --sequence " + std::to_string(args.sequence) + " --velocities " + FormatDouble(args.velocities[0], 2) +
                "," + FormatDouble(args.velocities[1], 2) + "," + std::to_string(static_cast<int>(args.velocities[2]));
   }
+  if (args.max_features != 1000) command += " --max-features " + std::to_string(args.max_features);
+  if (args.vocabulary != LOWVIS_DEFAULT_VOCABULARY) command += " --vocabulary " + args.vocabulary;
   std::cout << "### " << args.dataset << " (" << data.queries.size() << " queries, " << data.references.size()
             << " references)\n\n"
             << table.ToString()
             << "\nencode ms: median per query image (read excluded), 1 thread; match us/pair: similarity matrix "
                "time / (queries x references) (VPR-Bench's matching time per descriptor pair); +seqL adds "
-               "sequence matching (L frames, --velocities).\n\n### Query time against N references\n\n"
-            << scaling.ToString() << "\nReproduce: " << command << "\n";
+               "sequence matching (L frames, --velocities). bow-D: bag of words of D with the vocabulary (L1 "
+               "score, inverted index); gfr-D: global feature repository votes.\n\n"
+               "### Query time of one query against N references\n\n"
+            << scaling.ToString() << "\n(-: not measured; gfr tiling would merge identical features)\n\nReproduce: "
+            << command << "\n";
   if (!args.plot.empty()) {
     const std::string stem = fs::path(args.dataset).filename().string();
     const std::string f1 = (fs::path(args.plot) / ("pr_" + stem + ".png")).string();
@@ -234,6 +239,129 @@ int RunPlaceEval(const PlaceEvalArgs& args) {
   }
   to_stderr.Restore();
   if (!args.json.empty()) WriteJsonOutput(args.json, {{"command", command}, {"results", results}}, args.force);
+  return kExitOk;
+}
+
+// ---- place build / add / query: a persistent database of global descriptors.
+
+// The label stored for an image: its absolute, normalised path.
+std::string PlaceLabel(const std::string& image) { return fs::absolute(image).lexically_normal().string(); }
+
+std::vector<std::string> CollectImages(const std::vector<std::string>& inputs) {
+  std::vector<std::string> files = ListImages(inputs);  // files and directories (recursive), sorted
+  if (files.empty()) throw UsageError("no image files found in the given paths");
+  return files;
+}
+
+struct PlaceBuildArgs {
+  std::vector<std::string> images;
+  std::string descriptor = "hog";
+  std::string out;
+  bool force = false;
+};
+
+// Adds every image not yet in the database; returns the number added.
+size_t AddImages(PlaceDatabase* db, const GlobalDescriptor& desc, const std::vector<std::string>& files,
+                 size_t* skipped) {
+  std::set<std::string> known;
+  for (size_t i = 0; i < db->size(); ++i) known.insert(db->label(i));
+  size_t added = 0;
+  cv::Mat d;
+  for (size_t i = 0; i < files.size(); ++i) {
+    const std::string label = PlaceLabel(files[i]);
+    if (known.count(label)) {
+      ++*skipped;
+      continue;
+    }
+    desc.Compute(ReadImage(files[i], cv::IMREAD_COLOR), &d);
+    db->Add(label, d);
+    known.insert(label);
+    ++added;
+    std::fprintf(stderr, "\r  %zu / %zu", i + 1, files.size());
+  }
+  if (!files.empty()) std::fprintf(stderr, "\n");
+  return added;
+}
+
+int RunPlaceBuild(const PlaceBuildArgs& args) {
+  if (!args.force && fs::exists(args.out)) throw IoError(args.out, "exists (pass --force to replace it)");
+  const auto desc = CreateGlobalDescriptor(args.descriptor);
+  const std::vector<std::string> files = CollectImages(args.images);
+  // Built under a temporary name and renamed at the end, so an interrupted
+  // build never leaves a partial database under the final name.
+  const std::string tmp = args.out + ".building";
+  PlaceDatabase db = PlaceDatabase::Create(tmp, desc->Name(), desc->Dimensions(), desc->Similarity(), true);
+  size_t skipped = 0;
+  Timer t;
+  const size_t added = AddImages(&db, *desc, files, &skipped);
+  std::error_code ec;
+  fs::rename(tmp, args.out, ec);
+  if (ec) throw IoError(args.out, "cannot rename " + tmp + ": " + ec.message());
+  std::cout << args.out << ": " << added << " places (" << desc->Name() << ", " << desc->Dimensions()
+            << " dims) in " << FormatDouble(t.ElapsedMs() / 1000.0, 2) << " s"
+            << (skipped ? ", " + std::to_string(skipped) + " duplicate paths skipped" : "") << "\n";
+  return kExitOk;
+}
+
+struct PlaceAddArgs {
+  std::string db;
+  std::vector<std::string> images;
+};
+
+int RunPlaceAdd(const PlaceAddArgs& args) {
+  PlaceDatabase db = PlaceDatabase::Open(args.db);
+  if (db.torn_tail_bytes() > 0) {
+    std::cerr << "warning: " << args.db << ": dropping an incomplete last record (" << db.torn_tail_bytes()
+              << " bytes) left by an interrupted add; " << db.size() << " complete places kept\n";
+  }
+  const auto desc = CreateGlobalDescriptor(db.descriptor_name());
+  const std::vector<std::string> files = CollectImages(args.images);
+  size_t skipped = 0;
+  const size_t added = AddImages(&db, *desc, files, &skipped);
+  std::cout << args.db << ": added " << added << ", skipped " << skipped << " already in the database; "
+            << db.size() << " places\n";
+  return kExitOk;
+}
+
+struct PlaceQueryArgs {
+  std::string db;
+  std::vector<std::string> images;
+  int top = 5;
+  std::string json;
+  bool force = false;
+};
+
+int RunPlaceQuery(const PlaceQueryArgs& args) {
+  if (args.top < 1) throw UsageError("--top: expected >= 1, got " + std::to_string(args.top));
+  const PlaceDatabase db = PlaceDatabase::Open(args.db);
+  if (db.torn_tail_bytes() > 0) {
+    std::cerr << "warning: " << args.db << ": ignoring an incomplete last record (interrupted add)\n";
+  }
+  const auto desc = CreateGlobalDescriptor(db.descriptor_name());
+  StdoutToStderr to_stderr(args.json == "-");
+  nlohmann::json queries = nlohmann::json::array();
+  cv::Mat d;
+  for (const std::string& image : args.images) {
+    Timer t;
+    desc->Compute(ReadImage(image, cv::IMREAD_COLOR), &d);
+    const std::vector<PlaceMatch> matches = db.Query(d, args.top);
+    const double ms = t.ElapsedMs();
+    std::cout << image << " (" << FormatDouble(ms, 2) << " ms)\n";
+    nlohmann::json jm = nlohmann::json::array();
+    for (size_t i = 0; i < matches.size(); ++i) {
+      const PlaceMatch& m = matches[i];
+      std::cout << "  " << i + 1 << ". " << db.label(static_cast<size_t>(m.index)) << "  score "
+                << FormatDouble(m.score, 4) << "\n";
+      jm.push_back({{"index", m.index}, {"label", db.label(static_cast<size_t>(m.index))}, {"score", m.score}});
+    }
+    queries.push_back({{"image", image}, {"ms", ms}, {"matches", jm}});
+  }
+  to_stderr.Restore();
+  if (!args.json.empty()) {
+    WriteJsonOutput(args.json,
+                    {{"db", args.db}, {"descriptor", db.descriptor_name()}, {"places", db.size()}, {"queries", queries}},
+                    args.force);
+  }
   return kExitOk;
 }
 
@@ -266,13 +394,46 @@ void AddPlaceCommand(CLI::App& app, Action* action) {
   eval->add_option("--plot", eval_args->plot, "Write PR and Recall@N curves as PNG into DIR");
   AddForceFlag(eval, &eval_args->force);
   eval->callback([eval_args, action] { *action = [eval_args] { return RunPlaceEval(*eval_args); }; });
+  eval->add_option("--vocabulary", eval_args->vocabulary, "Vocabulary file for bow-* methods")
+      ->capture_default_str();
+  eval->add_option("--max-features", eval_args->max_features, "Local features per image (bow-*, gfr-*)")
+      ->capture_default_str();
+
+  auto build_args = std::make_shared<PlaceBuildArgs>();
+  CLI::App* build = place->add_subcommand("build", "Build a persistent place database from images");
+  build->add_option("--images", build_args->images, "Image files or directories (searched recursively)")->required();
+  build->add_option("--descriptor", build_args->descriptor, "Global descriptor")->capture_default_str();
+  build->add_option("--out", build_args->out, "Database file")->required();
+  AddForceFlag(build, &build_args->force);
+  build->callback([build_args, action] { *action = [build_args] { return RunPlaceBuild(*build_args); }; });
+
+  auto add_args = std::make_shared<PlaceAddArgs>();
+  CLI::App* add = place->add_subcommand(
+      "add", "Append images to a database (each place is synced to disk; paths already present are skipped)");
+  add->add_option("--db", add_args->db, "Database file")->required();
+  add->add_option("images", add_args->images, "Image files or directories")->required();
+  add->callback([add_args, action] { *action = [add_args] { return RunPlaceAdd(*add_args); }; });
+
+  auto query_args = std::make_shared<PlaceQueryArgs>();
+  CLI::App* query = place->add_subcommand("query", "The most similar places of each image");
+  query->add_option("--db", query_args->db, "Database file")->required();
+  query->add_option("images", query_args->images, "Query images")->required();
+  query->add_option("--top", query_args->top, "Places per query")->capture_default_str();
+  query->add_option("--json", query_args->json, "Write the matches as JSON to FILE or '-'");
+  AddForceFlag(query, &query_args->force);
+  query->callback([query_args, action] { *action = [query_args] { return RunPlaceQuery(*query_args); }; });
+
   auto args = std::make_shared<PlaceMetricsArgs>();
   CLI::App* metrics = place->add_subcommand(
       "metrics", "Every VPR metric (VPR-Bench and VPR_Tutorial conventions) of a similarity matrix");
   metrics->add_option("--scores", args->scores,
                       "CSV, one row per query, one column per reference, higher = more similar; # comments")
       ->required();
-  metrics->add_option("--gt", args->gt, "CSV lines 'query_index,ref ref ...' (# comments)")->required();
+  metrics->add_option("--gt", args->gt, "CSV lines 'query_index,ref ref ...' ('-1' = no match; # comments)");
+  metrics->add_option("--gt-hard", args->gt_hard,
+                      "VPR_Tutorial GThard: references x queries 0/1 matrix (.npy or CSV), instead of --gt");
+  metrics->add_option("--gt-soft", args->gt_soft,
+                      "VPR_Tutorial GTsoft (with --gt-hard): soft-only entries are ignored");
   metrics->add_option("--json", args->json, "Write the metrics as JSON to FILE or '-'");
   AddForceFlag(metrics, &args->force);
   metrics->callback([args, action] { *action = [args] { return RunPlaceMetrics(*args); }; });

@@ -34,8 +34,15 @@ struct VocabTrainArgs {
 };
 
 // "[#####     ] 50 % ETA 12 s" on stderr, redrawn in place.
+// Redrawn only when the percentage changes, so that logs stay short.
 void DrawProgress(const char* what, size_t done, size_t total, const Timer& timer) {
   const double f = total > 0 ? std::min(1.0, static_cast<double>(done) / total) : 1.0;
+  static int last_percent = -1;
+  static const char* last_what = nullptr;
+  const int percent = static_cast<int>(f * 100);
+  if (percent == last_percent && what == last_what && done < total) return;
+  last_percent = percent;
+  last_what = what;
   const int filled = static_cast<int>(f * 30);
   const double elapsed = timer.ElapsedMs() / 1000.0;
   const double eta = f > 0 ? elapsed * (1 - f) / f : 0;

@@ -6,6 +6,7 @@
 #include <set>
 
 #include "lowvis/core/error.h"
+#include "lowvis/eval/npy.h"
 
 namespace lowvis {
 namespace fs = std::filesystem;
@@ -30,9 +31,16 @@ PlaceDataset LoadVprBenchLayout(const std::string& dir) {
   d.root = dir;
   d.queries = ListImages((fs::path(dir) / "query").string());
   d.references = ListImages((fs::path(dir) / "ref").string());
-  const std::string gt = (fs::path(dir) / "ground_truth_new.csv").string();
-  if (!fs::exists(gt)) throw IoError(gt, "missing ground truth (VPR-Bench layout: query/, ref/, ground_truth_new.csv)");
-  d.ground_truth = ReadPlaceGroundTruthCsv(gt);
+  std::string gt = (fs::path(dir) / "ground_truth_new.csv").string();
+  const std::string npy = (fs::path(dir) / "ground_truth_new.npy").string();
+  if (fs::exists(gt)) {
+    d.ground_truth = ReadPlaceGroundTruthCsv(gt);
+  } else if (fs::exists(npy)) {
+    gt = npy;
+    d.ground_truth = ReadVprBenchGroundTruthNpy(npy);
+  } else {
+    throw IoError(gt, "missing ground truth (VPR-Bench layout: query/, ref/, ground_truth_new.csv or .npy)");
+  }
   if (d.ground_truth.size() != d.queries.size()) {
     throw IoError(gt, std::to_string(d.ground_truth.size()) + " ground-truth queries, but " +
                           std::to_string(d.queries.size()) + " images in " + (fs::path(dir) / "query").string());
@@ -67,6 +75,59 @@ PlaceDataset LoadSameNameLayout(const std::string& dir, const std::string& query
     }
   }
   return d;
+}
+
+GroundTruthMatrix ReadGroundTruthMatrix(const std::string& path) {
+  GroundTruthMatrix m;
+  std::vector<double> values;
+  std::string ext = fs::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (ext == ".npy") {
+    const NpyArray a = ReadNpyNumeric(path);
+    if (a.shape.size() != 2) throw IoError(path, "expected a 2-D matrix (references x queries)");
+    m.references = static_cast<int>(a.shape[0]);
+    m.queries = static_cast<int>(a.shape[1]);
+    values = a.values;
+  } else {
+    const SimilarityMatrix rows = ReadSimilarityCsv(path);  // numeric rows, '#' comments
+    m.references = rows.queries;
+    m.queries = rows.references;
+    values = rows.values;
+  }
+  m.values.resize(values.size());
+  for (size_t i = 0; i < values.size(); ++i) {
+    if (!(values[i] == 0 || values[i] == 1)) {
+      throw IoError(path, "entry " + std::to_string(i) + " is " + std::to_string(values[i]) + ", expected 0 or 1");
+    }
+    m.values[i] = values[i] != 0;
+  }
+  return m;
+}
+
+PlaceGroundTruth GroundTruthFromMatrix(const GroundTruthMatrix& hard) {
+  PlaceGroundTruth gt(static_cast<size_t>(hard.queries));
+  for (int r = 0; r < hard.references; ++r) {
+    for (int q = 0; q < hard.queries; ++q) {
+      if (hard.at(r, q)) gt[static_cast<size_t>(q)].push_back(r);
+    }
+  }
+  return gt;
+}
+
+void IgnoreSoftOnlyEntries(const GroundTruthMatrix& hard, const GroundTruthMatrix& soft, SimilarityMatrix* S) {
+  LOWVIS_CHECK_ARG(hard.references == soft.references && hard.queries == soft.queries, "GTsoft",
+                   "the size of GThard (" + std::to_string(hard.references) + "x" + std::to_string(hard.queries) + ")",
+                   std::to_string(soft.references) + "x" + std::to_string(soft.queries));
+  LOWVIS_CHECK_ARG(S->queries == hard.queries && S->references == hard.references, "similarity matrix",
+                   std::to_string(hard.queries) + " queries x " + std::to_string(hard.references) + " references",
+                   std::to_string(S->queries) + "x" + std::to_string(S->references));
+  if (S->values.empty()) return;
+  const double lowest = *std::min_element(S->values.begin(), S->values.end());
+  for (int r = 0; r < hard.references; ++r) {
+    for (int q = 0; q < hard.queries; ++q) {
+      if (soft.at(r, q) && !hard.at(r, q)) S->at(q, r) = lowest;
+    }
+  }
 }
 
 }  // namespace lowvis

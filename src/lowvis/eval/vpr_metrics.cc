@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <numeric>
 #include <sstream>
@@ -294,12 +295,20 @@ PlaceGroundTruth ReadPlaceGroundTruthCsv(const std::string& path) {
     if (!(qs >> q) || q < 0) internal::ThrowAtLine(path, line_number, "bad query index");
     std::vector<int> refs;
     std::string tok;
+    bool none = false;  // "-1": the query has no true match (VPR-Bench)
     while (rs >> tok) {
       char* end = nullptr;
       const long r = std::strtol(tok.c_str(), &end, 10);
-      if (*end != '\0' || r < 0) internal::ThrowAtLine(path, line_number, "bad reference index '" + tok + "'");
-      refs.push_back(static_cast<int>(r));
+      if (*end != '\0' || r < -1 || r > INT32_MAX) {
+        internal::ThrowAtLine(path, line_number, "bad reference index '" + tok + "'");
+      }
+      if (r == -1) {
+        none = true;
+      } else {
+        refs.push_back(static_cast<int>(r));
+      }
     }
+    if (none && !refs.empty()) internal::ThrowAtLine(path, line_number, "-1 (no match) mixed with references");
     entries.emplace_back(q, std::move(refs));
   }
   PlaceGroundTruth gt(entries.size());

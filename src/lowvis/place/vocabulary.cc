@@ -1,7 +1,14 @@
 #include "lowvis/place/vocabulary.h"
 
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -9,12 +16,13 @@
 #include <random>
 
 #include "lowvis/core/error.h"
+#include "lowvis/match/hamming.h"
 
 namespace lowvis {
 namespace {
 
 constexpr char kMagic[8] = {'L', 'V', 'V', 'O', 'C', 'A', 'B', '1'};
-constexpr uint32_t kVersion = 1;
+constexpr uint32_t kVersion = 2;  // 2: word-wise checksum (1: byte-wise FNV-1a)
 constexpr size_t kHeaderBytes = 64;
 
 struct Header {
@@ -30,16 +38,36 @@ struct Header {
 };
 static_assert(sizeof(Header) <= kHeaderBytes, "header fits");
 
-uint64_t Fnv1a(const uint8_t* data, size_t n) {
-  uint64_t h = 1469598103934665603ULL;
-  for (size_t i = 0; i < n; ++i) {
-    h ^= data[i];
-    h *= 1099511628211ULL;
+// The file checksum: FNV-1a's xor-multiply step applied to 64-bit words in
+// four interleaved lanes (one byte at a time would cost 0.1 s on a 50 MB
+// vocabulary), then the lanes folded with the same step. Each step is a
+// bijection of the lane state for a fixed word, so any change of a single
+// word changes the sum. `n` is a multiple of 8 (the layout is 16-aligned).
+uint64_t Checksum(const uint8_t* data, size_t n) {
+  constexpr uint64_t kPrime = 1099511628211ULL;
+  uint64_t h[4] = {1469598103934665603ULL, 0x9e3779b97f4a7c15ULL, 0xc2b2ae3d27d4eb4fULL, 0x165667b19e3779f9ULL};
+  size_t i = 0;
+  for (; i + 32 <= n; i += 32) {
+    for (int l = 0; l < 4; ++l) {
+      uint64_t w;
+      std::memcpy(&w, data + i + 8 * l, 8);
+      h[l] = (h[l] ^ w) * kPrime;
+    }
   }
-  return h;
+  for (; i + 8 <= n; i += 8) {
+    uint64_t w;
+    std::memcpy(&w, data + i, 8);
+    h[0] = (h[0] ^ w) * kPrime;
+  }
+  for (; i < n; ++i) h[1] = (h[1] ^ data[i]) * kPrime;
+  uint64_t out = h[0];
+  for (int l = 1; l < 4; ++l) out = (out ^ h[l]) * kPrime;
+  return (out ^ n) * kPrime;
 }
 
 size_t Align16(size_t n) { return (n + 15) & ~size_t{15}; }
+
+constexpr int kMaxWordsFast = 16;  // descriptors up to 128 bytes use the word kernel
 
 inline int Hamming(const uint8_t* a, const uint8_t* b, int bytes) {
   int d = 0;
@@ -174,7 +202,8 @@ Vocabulary Vocabulary::FromTables(int k, int levels, int bytes, const std::vecto
   const size_t nodes_bytes = nodes.size() * sizeof(Node);
   const size_t words_bytes = Align16(words * sizeof(uint32_t));
   const size_t payload = nodes_bytes + words_bytes + Align16(descriptors.size());
-  auto storage = std::make_shared<std::vector<uint8_t>>(kHeaderBytes + payload + 8, 0);
+  const size_t total = kHeaderBytes + payload + 8;
+  std::shared_ptr<uint8_t> storage(new uint8_t[total](), std::default_delete<uint8_t[]>());
   Header h{};
   std::memcpy(h.magic, kMagic, 8);
   h.version = kVersion;
@@ -184,7 +213,7 @@ Vocabulary Vocabulary::FromTables(int k, int levels, int bytes, const std::vecto
   h.num_nodes = nodes.size();
   h.num_words = words;
   h.payload_bytes = payload;
-  uint8_t* base = storage->data();
+  uint8_t* base = storage.get();
   std::memcpy(base, &h, sizeof(h));
   std::memcpy(base + kHeaderBytes, nodes.data(), nodes_bytes);
   auto* word_nodes = reinterpret_cast<uint32_t*>(base + kHeaderBytes + nodes_bytes);
@@ -192,23 +221,24 @@ Vocabulary Vocabulary::FromTables(int k, int levels, int bytes, const std::vecto
     if (nodes[i].word >= 0) word_nodes[nodes[i].word] = static_cast<uint32_t>(i);
   }
   std::memcpy(base + kHeaderBytes + nodes_bytes + words_bytes, descriptors.data(), descriptors.size());
-  const uint64_t sum = Fnv1a(base, kHeaderBytes + payload);
+  const uint64_t sum = Checksum(base, kHeaderBytes + payload);
   std::memcpy(base + kHeaderBytes + payload, &sum, 8);
   Vocabulary v;
   v.storage_ = std::move(storage);
+  v.storage_bytes_ = total;
   v.Bind();
   return v;
 }
 
 void Vocabulary::Bind() {
   Header h;
-  std::memcpy(&h, storage_->data(), sizeof(h));
+  std::memcpy(&h, storage_.get(), sizeof(h));
   k_ = static_cast<int>(h.k);
   levels_ = static_cast<int>(h.levels);
   bytes_ = static_cast<int>(h.bytes);
   num_nodes_ = h.num_nodes;
   num_words_ = h.num_words;
-  const uint8_t* base = storage_->data() + kHeaderBytes;
+  const uint8_t* base = storage_.get() + kHeaderBytes;
   nodes_ = reinterpret_cast<const Node*>(base);
   word_nodes_ = reinterpret_cast<const uint32_t*>(base + num_nodes_ * sizeof(Node));
   descriptors_ = base + num_nodes_ * sizeof(Node) + Align16(num_words_ * sizeof(uint32_t));
@@ -313,15 +343,34 @@ uint32_t Vocabulary::WordOf(const uint8_t* d, uint32_t* node_at_level, int direc
   int depth = 0;
   const int target_depth = std::max(0, levels_ - direct_level);
   if (node_at_level) *node_at_level = 0;
+  // Whole 64-bit words: the run-time dispatched (POPCNT) kernel over the
+  // contiguous children; other widths: the portable byte loop.
+  const bool words = bytes_ % 8 == 0 && bytes_ <= 8 * kMaxWordsFast &&
+                     reinterpret_cast<uintptr_t>(descriptors_) % alignof(uint64_t) == 0;
+  uint64_t q[kMaxWordsFast];
+  uint32_t dist[256];
+  if (words) std::memcpy(q, d, static_cast<size_t>(bytes_));
+  const int nw = bytes_ / 8;
   while (nodes_[node].num_children > 0) {
     const Node& n = nodes_[node];
     uint32_t best = n.first_child;
-    int best_d = std::numeric_limits<int>::max();
-    for (uint32_t c = n.first_child; c < n.first_child + n.num_children; ++c) {
-      const int dist = Hamming(d, NodeDescriptor(c), bytes_);
-      if (dist < best_d) {
-        best_d = dist;
-        best = c;
+    uint32_t best_d = std::numeric_limits<uint32_t>::max();
+    if (words) {
+      HammingRange(reinterpret_cast<const uint64_t*>(descriptors_), nw, n.first_child,
+                   static_cast<int>(n.num_children), q, dist);
+      for (uint32_t c = 0; c < n.num_children; ++c) {
+        if (dist[c] < best_d) {
+          best_d = dist[c];
+          best = n.first_child + c;
+        }
+      }
+    } else {
+      for (uint32_t c = n.first_child; c < n.first_child + n.num_children; ++c) {
+        const uint32_t dc = static_cast<uint32_t>(Hamming(d, NodeDescriptor(c), bytes_));
+        if (dc < best_d) {
+          best_d = dc;
+          best = c;
+        }
       }
     }
     node = best;
@@ -400,7 +449,7 @@ void Vocabulary::Save(const std::string& path) const {
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw IoError(tmp, "cannot open for writing");
-    out.write(reinterpret_cast<const char*>(storage_->data()), static_cast<std::streamsize>(storage_->size()));
+    out.write(reinterpret_cast<const char*>(storage_.get()), static_cast<std::streamsize>(storage_bytes_));
     if (!out) throw IoError(tmp, "write failed");
   }
   std::error_code ec;
@@ -409,15 +458,42 @@ void Vocabulary::Save(const std::string& path) const {
 }
 
 Vocabulary Vocabulary::Load(const std::string& path) {
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) throw IoError(path, "cannot open vocabulary");
-  const std::streamsize size = in.tellg();
-  if (size < static_cast<std::streamsize>(kHeaderBytes + 8)) throw IoError(path, "truncated vocabulary (too short)");
-  auto storage = std::make_shared<std::vector<uint8_t>>(static_cast<size_t>(size));
-  in.seekg(0);
-  if (!in.read(reinterpret_cast<char*>(storage->data()), size)) throw IoError(path, "read error");
+  // The file is mapped read-only in one block (pre-faulted: faulting 12 800
+  // separate pages of a fresh 50 MB buffer costs more than the whole
+  // validation); where mmap is not possible, it is read into one buffer.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw IoError(path, "cannot open vocabulary");
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    throw IoError(path, "not a regular file");
+  }
+  const size_t size = static_cast<size_t>(st.st_size);
+  if (size < kHeaderBytes + 8) {
+    ::close(fd);
+    throw IoError(path, "truncated vocabulary (too short)");
+  }
+  std::shared_ptr<const uint8_t> storage;
+  void* map = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+  if (map != MAP_FAILED) {
+    storage.reset(static_cast<const uint8_t*>(map), [size](const uint8_t* p) { ::munmap(const_cast<uint8_t*>(p), size); });
+  } else {
+    std::shared_ptr<uint8_t> buf(new uint8_t[size], std::default_delete<uint8_t[]>());
+    size_t done = 0;
+    while (done < size) {
+      const ssize_t n = ::pread(fd, buf.get() + done, size - done, static_cast<off_t>(done));
+      if (n <= 0) {
+        if (n < 0 && errno == EINTR) continue;
+        ::close(fd);
+        throw IoError(path, "read error");
+      }
+      done += static_cast<size_t>(n);
+    }
+    storage = std::move(buf);
+  }
+  ::close(fd);
   Header h;
-  std::memcpy(&h, storage->data(), sizeof(h));
+  std::memcpy(&h, storage.get(), sizeof(h));
   if (std::memcmp(h.magic, kMagic, 8) != 0) throw IoError(path, "not a lowvis vocabulary (bad magic)");
   if (h.version != kVersion) {
     throw IoError(path, "unsupported vocabulary version " + std::to_string(h.version) + " (expected " +
@@ -433,10 +509,11 @@ Vocabulary Vocabulary::Load(const std::string& path) {
                             std::to_string(kHeaderBytes + expect + 8));
   }
   uint64_t sum;
-  std::memcpy(&sum, storage->data() + kHeaderBytes + expect, 8);
-  if (sum != Fnv1a(storage->data(), kHeaderBytes + expect)) throw IoError(path, "checksum mismatch (corrupt file)");
+  std::memcpy(&sum, storage.get() + kHeaderBytes + expect, 8);
+  if (sum != Checksum(storage.get(), kHeaderBytes + expect)) throw IoError(path, "checksum mismatch (corrupt file)");
   Vocabulary v;
   v.storage_ = std::move(storage);
+  v.storage_bytes_ = size;
   v.Bind();
   // Structural validation: children in range and after their parent, words consistent.
   for (size_t i = 0; i < v.num_nodes_; ++i) {

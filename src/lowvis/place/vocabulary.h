@@ -7,8 +7,9 @@
 //
 // File format (little-endian; see Save): magic "LVVOCAB1", version, k,
 // levels, descriptor bytes, node and word counts, the node table, the node
-// descriptors, and an FNV-1a 64-bit checksum of everything before it. Load
-// reads the file into one allocation and validates every field; a missing,
+// descriptors, and a 64-bit checksum of everything before it (FNV-1a's step
+// over 64-bit words in four lanes; version 2). Load
+// maps the file as one block and validates every field; a missing,
 // truncated or corrupt file is an IoError naming the path.
 //
 // Thread contract: a trained or loaded Vocabulary is immutable; Transform and
@@ -89,7 +90,10 @@ class Vocabulary {
   size_t num_words_ = 0, num_nodes_ = 0;
   // The whole vocabulary in one block laid out as the file: header, node
   // table, word -> node table, node descriptors, checksum.
-  std::shared_ptr<std::vector<uint8_t>> storage_;
+  // Loaded vocabularies map the file read-only (it must not be truncated in
+  // place while in use; Save replaces files by rename).
+  std::shared_ptr<const uint8_t> storage_;
+  size_t storage_bytes_ = 0;
   const Node* nodes_ = nullptr;          // BFS order; node 0 is the root
   const uint32_t* word_nodes_ = nullptr; // word id -> node
   const uint8_t* descriptors_ = nullptr;
