@@ -12,7 +12,7 @@ lowvis_add_test(lowvis_eval_test
   DEPS lowvis_eval)
 
 lowvis_add_test(lowvis_eval_data_test
-  SOURCES eval_data_test.cc vpr_metrics_golden_test.cc
+  SOURCES eval_data_test.cc vpr_metrics_golden_test.cc place_runs_data_test.cc
   DEPS lowvis_eval
   LABELS data)
 

@@ -102,10 +102,12 @@ bool PrepareOutput(int query_rows, int train_rows, std::vector<std::vector<cv::D
   return query_rows == 0 || train_rows == 0;
 }
 
-// Query chunking for threads: multiples of 8 rows, about 4 chunks per thread.
+// Query chunking for threads: multiples of 8 rows, about 8 chunks per thread
+// (taken dynamically), so that a helper that starts late costs at most a
+// small chunk at the end.
 int ChunkRows(int rows, int threads) {
   if (threads <= 1) return std::max(8, (rows + 7) / 8 * 8);
-  const int per = (rows + 4 * threads - 1) / (4 * threads);
+  const int per = (rows + 8 * threads - 1) / (8 * threads);
   return std::max(8, (per + 7) / 8 * 8);
 }
 

@@ -39,10 +39,13 @@ void L2Normalise(cv::Mat* row) {
 
 // cv::HOGDescriptor on the image resized to the window (colour: OpenCV takes
 // the channel with the largest gradient at each pixel, as VPR-Bench does).
+// Resizing: bilinear (VPR-Bench's cv2.resize default), or OpenCV's advice
+// (INTER_AREA to shrink, INTER_CUBIC to enlarge) with `area_or_cubic`.
 class HogDescriptor : public GlobalDescriptor {
  public:
-  HogDescriptor(std::string name, cv::Size window, cv::Size block, cv::Size stride, cv::Size cell)
-      : name_(std::move(name)), hog_(window, block, stride, cell, 9) {}
+  HogDescriptor(std::string name, cv::Size window, cv::Size block, cv::Size stride, cv::Size cell,
+                bool area_or_cubic)
+      : name_(std::move(name)), hog_(window, block, stride, cell, 9), area_or_cubic_(area_or_cubic) {}
   std::string Name() const override { return name_; }
   int Dimensions() const override { return static_cast<int>(hog_.getDescriptorSize()); }
   GlobalSimilarity Similarity() const override { return GlobalSimilarity::kCosine; }
@@ -53,7 +56,12 @@ class HogDescriptor : public GlobalDescriptor {
       return;
     }
     cv::Mat resized;
-    cv::resize(ToBgr(image), resized, hog_.winSize, 0, 0, cv::INTER_LINEAR);
+    int interpolation = cv::INTER_LINEAR;
+    if (area_or_cubic_) {
+      const bool enlarge = hog_.winSize.width > image.cols || hog_.winSize.height > image.rows;
+      interpolation = enlarge ? cv::INTER_CUBIC : cv::INTER_AREA;
+    }
+    cv::resize(ToBgr(image), resized, hog_.winSize, 0, 0, interpolation);
     std::vector<float> values;
     hog_.compute(resized, values);
     cv::Mat(1, static_cast<int>(values.size()), CV_32F, values.data()).copyTo(*descriptor);
@@ -63,6 +71,7 @@ class HogDescriptor : public GlobalDescriptor {
  private:
   std::string name_;
   cv::HOGDescriptor hog_;
+  bool area_or_cubic_;
 };
 
 class GistGlobal : public GlobalDescriptor {
@@ -112,11 +121,11 @@ std::vector<std::string> GlobalDescriptorNames() { return {"hog", "hog-128x64", 
 std::unique_ptr<GlobalDescriptor> CreateGlobalDescriptor(const std::string& name) {
   if (name == "hog") {
     return std::make_unique<HogDescriptor>(name, cv::Size(512, 512), cv::Size(16, 16), cv::Size(8, 8),
-                                           cv::Size(16, 16));
+                                           cv::Size(16, 16), false);
   }
   if (name == "hog-128x64") {
     return std::make_unique<HogDescriptor>(name, cv::Size(128, 64), cv::Size(16, 16), cv::Size(8, 8),
-                                           cv::Size(8, 8));
+                                           cv::Size(8, 8), true);
   }
   if (name == "gist") return std::make_unique<GistGlobal>(name, GistOptions{});
   if (name == "gist-4x8") {

@@ -36,7 +36,8 @@ class GlobalDescriptor {
 };
 
 // "hog" (VPR-Bench: 512x512 colour, block 16, stride 8, cell 16, 9 bins,
-// 35 721 dims), "hog-128x64" (128x64, block 16, stride 8, cell 8, 3 780 dims),
+// 35 721 dims, bilinear resize as VPR-Bench), "hog-128x64" (128x64, block 16,
+// stride 8, cell 8, 3 780 dims; INTER_AREA to shrink, INTER_CUBIC to enlarge),
 // "gist" (3 scales with 8, 8, 4 orientations, 4x4 grid, colour: 960 dims),
 // "gist-4x8" (4 scales x 8 orientations, 4x4 grid, colour: 1 536 dims), "sad"
 // (64x32 grey, 8x8 patch normalisation). std::invalid_argument otherwise.

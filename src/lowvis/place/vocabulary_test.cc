@@ -251,3 +251,30 @@ TEST(BowDatabase, QueryMatchesPairwiseScores) {
 
 }  // namespace
 }  // namespace lowvis
+
+namespace lowvis {
+namespace {
+
+// The shipped default vocabulary (scripts/train_vocabulary.sh) loads, has the
+// documented shape, and separates a descriptor set from a perturbed copy of
+// itself versus random descriptors.
+TEST(Vocabulary, ShippedDefaultVocabulary) {
+  const std::string path = std::string(LOWVIS_SOURCE_DIR) + "/data/vocabulary/orb.lvvoc";
+  const Vocabulary v = Vocabulary::Load(path);
+  EXPECT_EQ(v.k(), 10);
+  EXPECT_EQ(v.levels(), 4);
+  EXPECT_EQ(v.DescriptorBytes(), 32);
+  EXPECT_EQ(v.NumWords(), 10000u);
+  Rng rng(11);
+  const cv::Mat a = RandomRows(300, 32, rng), b = RandomRows(300, 32, rng);
+  cv::Mat a2 = a.clone();
+  for (int r = 0; r < a2.rows; ++r) a2.at<uint8_t>(r, r % 32) ^= 1;  // one bit per row
+  BowVector va, va2, vb;
+  v.Transform(a, &va);
+  v.Transform(a2, &va2);
+  v.Transform(b, &vb);
+  EXPECT_GT(Vocabulary::Score(va, va2), Vocabulary::Score(va, vb) + 0.3);
+}
+
+}  // namespace
+}  // namespace lowvis
