@@ -55,11 +55,13 @@ void AutoRange(const PlotSpec& spec, bool is_x, double* lo, double* hi) {
 }  // namespace
 
 cv::Scalar PlotColour(int i) {
-  // Tableau 10, as BGR.
-  static const cv::Scalar kColours[10] = {
-      {180, 119, 31},  {14, 127, 255}, {44, 160, 44},   {40, 39, 214},  {189, 103, 148},
-      {75, 86, 140},   {194, 119, 227}, {127, 127, 127}, {34, 189, 188}, {207, 190, 23}};
-  return kColours[((i % 10) + 10) % 10];
+  // Tableau 20 (the ten hues, then their light variants), as BGR.
+  static const cv::Scalar kColours[20] = {
+      {180, 119, 31},  {14, 127, 255},  {44, 160, 44},   {40, 39, 214},   {189, 103, 148},
+      {75, 86, 140},   {194, 119, 227}, {127, 127, 127}, {34, 189, 188},  {207, 190, 23},
+      {232, 199, 174}, {120, 187, 255}, {138, 223, 152}, {150, 152, 255}, {213, 176, 197},
+      {148, 156, 196}, {210, 182, 247}, {199, 199, 199}, {141, 219, 219}, {229, 218, 158}};
+  return kColours[((i % 20) + 20) % 20];
 }
 
 cv::Mat RenderLinePlot(const PlotSpec& spec) {

@@ -50,7 +50,8 @@ struct PlotSpec {
   bool legend = true;        // legend box in the lower-right corner of the plot area
 };
 
-// The colour of series i (BGR), a fixed cycle of 10 distinguishable colours.
+// The colour of series i (BGR), a fixed cycle of 20 colours (Tableau 20: ten
+// hues, then their light variants).
 cv::Scalar PlotColour(int i);
 
 // Renders the plot as a CV_8UC3 (BGR) image of spec.width x spec.height on a

@@ -6,49 +6,20 @@
 #include <numeric>
 #include <string>
 
-#include "lowvis/core/cpu.h"
 #include "lowvis/core/error.h"
 #include "lowvis/core/parallel.h"
 #include "lowvis/core/rng.h"
+#include "lowvis/match/hamming.h"
 #include "lowvis/match/internal/descriptors.h"
-#include "lowvis/match/internal/hamming_kernels.h"
 #include "lowvis/match/internal/thread_pool.h"
 #include "lowvis/match/matcher.h"
 
 namespace lowvis {
-namespace {
-
-match_internal::GatherFn PickGather() {
-#ifdef LOWVIS_MATCH_X86_KERNELS
-  if (GetCpuFeatures().popcnt) return match_internal::GatherPopcnt;
-#endif
-  return match_internal::GatherScalar;
-}
-
-void PackRowMajor(const cv::Mat& m, int words, uint64_t* dst) {
-  for (int r = 0; r < m.rows; ++r) {
-    const uchar* src = m.ptr<uchar>(r);
-    for (int w = 0; w < words; ++w) {
-      uint64_t v = 0;
-      const int n = std::min(8, m.cols - 8 * w);
-      std::memcpy(&v, src + 8 * w, static_cast<size_t>(n));
-      dst[static_cast<int64_t>(r) * words + w] = v;
-    }
-  }
-}
-
-}  // namespace
 
 HammingLsh::HammingLsh(HammingLshOptions options) : options_(options) {}
 
 uint32_t HammingLsh::Key(const uint64_t* row, int table) const {
-  uint32_t key = 0;
-  const std::vector<int>& bits = bits_[static_cast<size_t>(table)];
-  for (size_t i = 0; i < bits.size(); ++i) {
-    const int p = bits[i];
-    key |= static_cast<uint32_t>((row[p >> 6] >> (p & 63)) & 1u) << i;
-  }
-  return key;
+  return SampledBitsKey(row, bits_[static_cast<size_t>(table)]);
 }
 
 void HammingLsh::Build(const cv::Mat& train) {
@@ -65,8 +36,8 @@ void HammingLsh::Build(const cv::Mat& train) {
   rows_ = train.empty() ? 0 : train.rows;
   bytes_ = train.empty() ? 0 : train.cols;
   words_ = match_internal::WordsFor(bytes_);
-  data_.assign(static_cast<size_t>(rows_) * static_cast<size_t>(words_), 0);
-  if (rows_ > 0) PackRowMajor(train, words_, data_.data());
+  data_.clear();
+  PackHammingRows(train, &data_);
   bits_.assign(static_cast<size_t>(o.tables), {});
   offsets_.assign(static_cast<size_t>(o.tables), {});
   items_.assign(static_cast<size_t>(o.tables), {});
@@ -112,9 +83,8 @@ void HammingLsh::Knn(const cv::Mat& query, int k, int threads,
   out->assign(static_cast<size_t>(nq), {});
   if (stats != nullptr) *stats = LshQueryStats();
   if (nq == 0 || rows_ == 0) return;
-  std::vector<uint64_t> qwords(static_cast<size_t>(nq) * static_cast<size_t>(words_));
-  PackRowMajor(query, words_, qwords.data());
-  const match_internal::GatherFn gather = PickGather();
+  std::vector<uint64_t> qwords;
+  PackHammingRows(query, &qwords);
   const int kb = options_.key_bits;
   const int t = std::max(1, std::min(ResolveThreads(threads), nq));
   const int chunk = std::max(1, (nq + 4 * t - 1) / (4 * t));
@@ -157,7 +127,7 @@ void HammingLsh::Knn(const cv::Mat& query, int k, int threads,
       }
       candidates += static_cast<int64_t>(cand.size());
       dist.resize(cand.size());
-      gather(data_.data(), words_, cand.data(), static_cast<int>(cand.size()), qrow, dist.data());
+      HammingGather(data_.data(), words_, cand.data(), static_cast<int>(cand.size()), qrow, dist.data());
       keys.resize(cand.size());
       for (size_t i = 0; i < cand.size(); ++i) {
         keys[i] = (static_cast<uint64_t>(dist[i]) << 32) | cand[i];

@@ -53,13 +53,7 @@ void FeatureRepository::CheckDescriptors(const cv::Mat& d, bool inserting) {
 }
 
 uint32_t FeatureRepository::Key(const uint64_t* row, int table) const {
-  uint32_t key = 0;
-  const std::vector<int>& bits = bits_[static_cast<size_t>(table)];
-  for (size_t i = 0; i < bits.size(); ++i) {
-    const int p = bits[i];
-    key |= static_cast<uint32_t>((row[p >> 6] >> (p & 63)) & 1u) << i;
-  }
-  return key;
+  return SampledBitsKey(row, bits_[static_cast<size_t>(table)]);
 }
 
 bool FeatureRepository::NearEmpty(const uint64_t* row) const {

@@ -1,6 +1,8 @@
 #include "lowvis/place/global_descriptor.h"
 
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/objdetect.hpp>
@@ -139,6 +141,44 @@ std::unique_ptr<GlobalDescriptor> CreateGlobalDescriptor(const std::string& name
   ThrowBadArgument("descriptor", "one of " + names, name);
 }
 
+namespace {
+
+bool HasNan(const float* p, int n) {
+  for (int i = 0; i < n; ++i) {
+    if (std::isnan(p[i])) return true;
+  }
+  return false;
+}
+
+// sum |a - b| in 8 float lanes (vectorisable), summed in double.
+double SumAbsDiff(const float* a, const float* b, int n) {
+  float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    for (int j = 0; j < 8; ++j) acc[j] += std::abs(a[i + j] - b[i + j]);
+  }
+  double sum = 0;
+  for (; i < n; ++i) sum += std::abs(a[i] - b[i]);
+  for (float v : acc) sum += v;
+  return sum;
+}
+
+// The mean |a - b| over entries valid (not NaN) in both; kSadNoInformation
+// when fewer than half are.
+double MaskedSad(const float* a, const float* b, int n) {
+  double sum = 0;
+  int valid = 0;
+  for (int i = 0; i < n; ++i) {
+    if (std::isnan(a[i]) || std::isnan(b[i])) continue;
+    sum += std::abs(a[i] - b[i]);
+    ++valid;
+  }
+  if (valid * 2 < n || valid == 0) return kSadNoInformation;
+  return -sum / valid;
+}
+
+}  // namespace
+
 double PairSimilarity(const cv::Mat& a, const cv::Mat& b, GlobalSimilarity kind) {
   LOWVIS_CHECK_ARG(a.type() == CV_32F && b.type() == CV_32F && a.rows == 1 && b.rows == 1 && a.cols == b.cols,
                    "descriptors", "two CV_32F rows of equal width",
@@ -151,15 +191,8 @@ double PairSimilarity(const cv::Mat& a, const cv::Mat& b, GlobalSimilarity kind)
     for (int i = 0; i < a.cols; ++i) dot += static_cast<double>(pa[i]) * pb[i];
     return dot;
   }
-  double sum = 0;
-  int valid = 0;
-  for (int i = 0; i < a.cols; ++i) {
-    if (std::isnan(pa[i]) || std::isnan(pb[i])) continue;
-    sum += std::abs(pa[i] - pb[i]);
-    ++valid;
-  }
-  if (valid * 2 < a.cols || valid == 0) return kSadNoInformation;
-  return -sum / valid;
+  if (!HasNan(pa, a.cols) && !HasNan(pb, b.cols)) return -SumAbsDiff(pa, pb, a.cols) / a.cols;
+  return MaskedSad(pa, pb, a.cols);
 }
 
 SimilarityMatrix ComputeSimilarity(const cv::Mat& queries, const cv::Mat& references, GlobalSimilarity kind) {
@@ -181,8 +214,17 @@ SimilarityMatrix ComputeSimilarity(const cv::Mat& queries, const cv::Mat& refere
     }
     return S;
   }
+  // Rows without NaN (no flat patch) take the vectorised path.
+  std::vector<uint8_t> rfull(static_cast<size_t>(S.references));
+  for (int r = 0; r < S.references; ++r) rfull[static_cast<size_t>(r)] = !HasNan(references.ptr<float>(r), references.cols);
+  const int n = queries.cols;
   for (int q = 0; q < S.queries; ++q) {
-    for (int r = 0; r < S.references; ++r) S.at(q, r) = PairSimilarity(queries.row(q), references.row(r), kind);
+    const float* pq = queries.ptr<float>(q);
+    const bool qfull = !HasNan(pq, n);
+    for (int r = 0; r < S.references; ++r) {
+      const float* pr = references.ptr<float>(r);
+      S.at(q, r) = qfull && rfull[static_cast<size_t>(r)] ? -SumAbsDiff(pq, pr, n) / n : MaskedSad(pq, pr, n);
+    }
   }
   return S;
 }
