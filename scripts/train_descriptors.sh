@@ -1,24 +1,47 @@
 #!/usr/bin/env bash
 # Reproduces every shipped learned-descriptor table (data/descriptors/*.txt)
-# and data/descriptors/MANIFEST.json from YorkUrban with our own training
-# (lowvis train). Images 0, 5, 10, ... of the sorted YorkUrban list are held
-# out for validation (and for `lowvis eval patches`). Rebuild afterwards: the
-# tables are compiled into lowvis_learned.
+# and data/descriptors/MANIFEST.json with our own training (lowvis train) on
+# YorkUrban plus a fixed list of opencv-doc photographs. Images 0, 5, 10, ...
+# of each input group (the sorted YorkUrban list; the sorted opencv-doc files)
+# are held out for validation (and for `lowvis eval patches`; `lowvis eval
+# matching` builds its synthetic set from the held-out YorkUrban images).
+# Never train on the test sets: graf1/graf3 of opencv-doc are Oxford graf and
+# are not in the list (nor leuvenA/B, another Oxford sequence).
+# Rebuild afterwards: the tables are compiled into lowvis_learned.
 #   LOWVIS=path/to/lowvis  LOWVIS_DATA=../shared/data  THREADS=2  SEED=1
+#   OPENCV_DATA=/usr/share/doc/opencv-doc/examples/data (skipped if missing)
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 cd "$ROOT"
 LOWVIS=${LOWVIS:-build/apps/lowvis/lowvis}
 DATA=${LOWVIS_DATA:-../shared/data}
+OPENCV_DATA=${OPENCV_DATA:-/usr/share/doc/opencv-doc/examples/data}
 THREADS=${THREADS:-2}
 SEED=${SEED:-1}
 OUT=data/descriptors
 mkdir -p "$OUT"
-common=(--images "$DATA/yorkurban" --seed "$SEED" --threads "$THREADS" --holdout-every 5
-        --manifest "$OUT/MANIFEST.json" --force --quiet)
+# Natural photographs only (no charts, logos, text or chessboards); one image
+# of each stereo/motion pair, so that "other image" negatives are not the
+# same physical point.
+photos=(aero1.jpg aloeL.jpg apple.jpg baboon.jpg basketball1.png board.jpg box_in_scene.png
+        building.jpg butterfly.jpg ela_original.jpg fruits.jpg home.jpg messi5.jpg orange.jpg
+        squirrel_cls.jpg stuff.jpg)
+images=("$DATA/yorkurban")
+if [ -d "$OPENCV_DATA" ]; then
+  for p in "${photos[@]}"; do images+=("$OPENCV_DATA/$p"); done
+fi
+# Mining: 4 warped views per image, foreshortening as in the synthetic
+# sequences plus an affine tilt up to 1.5 (48 degrees out of plane).
+common=(--images "${images[@]}" --seed "$SEED" --threads "$THREADS" --holdout-every 5
+        --views 4 --tilt 1.5 --manifest "$OUT/MANIFEST.json" --force --quiet)
 for bits in 256 512; do
-  nice "$LOWVIS" train beblid --bits "$bits" --out "$OUT/beblid-$bits.txt" "${common[@]}"
-  nice "$LOWVIS" train bad --bits "$bits" --out "$OUT/bad-$bits.txt" "${common[@]}"
+  # BEBLID: half of the negatives re-mined as the hardest of 256 every 16
+  # bits; shared weight 5.12 / bits; 300 random point pairs per bit.
+  gamma=$(awk "BEGIN { print 5.12 / $bits }")
+  nice "$LOWVIS" train beblid --bits "$bits" --out "$OUT/beblid-$bits.txt" "${common[@]}" \
+    --hard-negatives 0.5 --remine-every 16 --gamma "$gamma" --candidates 300 --pairs 20000
+  # BAD: 10 K triplets per bit, hardest of 256 negatives, anchor swap.
+  nice "$LOWVIS" train bad --bits "$bits" --out "$OUT/bad-$bits.txt" "${common[@]}" --candidates 300
   nice "$LOWVIS" train hashsift --bits "$bits" --out "$OUT/hashsift-$bits.txt" "${common[@]}"
 done
 echo "Tables in $OUT; rebuild to embed them."

@@ -21,6 +21,7 @@
 #include "lowvis/eval/report.h"
 #include "lowvis/eval/sequences.h"
 #include "lowvis/eval/yorkurban.h"
+#include "lowvis/features/learned/learned_descriptor.h"
 
 namespace lowvis::cli {
 namespace {
@@ -79,11 +80,25 @@ PairSet LoadSet(const std::string& name, const EvalMatchingArgs& args) {
                    "sequences, got '" + name + "'");
 }
 
+// A descriptor given as a table file (lowvis train output, "*.txt"), for
+// evaluating a freshly trained table without rebuilding.
+bool IsTableFile(const std::string& name) {
+  return name.size() > 4 && name.compare(name.size() - 4, 4, ".txt") == 0;
+}
+
 // "NAME" or "NAME@DETECTOR".
 std::pair<std::string, std::string> SplitMethod(const std::string& m) {
   const size_t at = m.find('@');
-  if (at == std::string::npos) return {m, DefaultDetectorFor(m)};
+  if (at == std::string::npos) return {m, IsTableFile(m) ? std::string("orb") : DefaultDetectorFor(m)};
   return {m.substr(0, at), m.substr(at + 1)};
+}
+
+
+std::unique_ptr<DescriptorExtractor> MakeExtractor(const std::string& desc, const std::string& det) {
+  if (!IsTableFile(desc)) return CreateDescriptorExtractor(desc, det);  // the detector's patch scale
+  LearnedDescriptorOptions o;
+  o.patch_scale = DefaultPatchScale(det);
+  return LoadLearnedDescriptor(desc, o);
 }
 
 std::string Pct(double v) { return FormatDouble(100.0 * v, 1); }
@@ -94,7 +109,9 @@ int RunEvalMatching(const EvalMatchingArgs& args) {
   const std::vector<std::string> detector_names = KeypointDetectorNames();
   for (const std::string& m : args.descriptors) {
     const auto [desc, det] = SplitMethod(m);
-    if (std::find(descriptor_names.begin(), descriptor_names.end(), desc) == descriptor_names.end()) {
+    if (IsTableFile(desc)) {
+      if (!fs::exists(desc)) throw IoError(desc, "no such table file");
+    } else if (std::find(descriptor_names.begin(), descriptor_names.end(), desc) == descriptor_names.end()) {
       throw UsageError("--descriptors: unknown descriptor '" + desc + "'");
     }
     if (std::find(detector_names.begin(), detector_names.end(), det) == detector_names.end()) {
@@ -131,7 +148,7 @@ int RunEvalMatching(const EvalMatchingArgs& args) {
     for (const std::string& m : args.descriptors) {
       const auto [desc, det] = SplitMethod(m);
       const auto detector = CreateKeypointDetector(det, args.max);
-      const auto extractor = CreateDescriptorExtractor(desc, det);  // the detector's patch scale
+      const auto extractor = MakeExtractor(desc, det);
       std::vector<PairMatchingResult> per_pair;
       for (const HomographyPair& p : set.pairs) {
         per_pair.push_back(EvaluateImagePair(*detector, *extractor, p, match, hopts, metrics));
@@ -199,7 +216,7 @@ void AddEvalMatchingCommand(CLI::App& eval, Action* action) {
                   "Sets: graf, hpatches, synthetic, or directories of HPatches-layout sequences")
       ->delimiter(',')
       ->capture_default_str();
-  cmd->add_option("--descriptors", args->descriptors, "Descriptors, each NAME or NAME@DETECTOR")
+  cmd->add_option("--descriptors", args->descriptors, "Descriptors, each NAME or NAME@DETECTOR; NAME may be a table file (*.txt) of lowvis train")
       ->delimiter(',')
       ->capture_default_str();
   cmd->add_option("--max", args->max, "Maximum keypoints per image")->capture_default_str();

@@ -41,6 +41,12 @@ struct TrainArgs {
   int steps = 1500;
   double lr = 0;
   double gamma = 0;
+  double hard_negatives = 0;
+  int remine_every = 16;
+  double positive_weight = 0.5;
+  double tilt = 1.0;
+  double perspective = 0.35;
+  double rotation = 30;
   std::string manifest;
   bool quiet = false;
 };
@@ -54,7 +60,14 @@ std::string Command(const TrainArgs& a) {
   c += " --holdout-every " + std::to_string(a.holdout_every) + " --views " + std::to_string(a.views) +
        " --max-keypoints " + std::to_string(a.max_keypoints) + " --points-per-image " +
        std::to_string(a.points_per_image);
+  if (a.tilt != 1.0) c += " --tilt " + Num(a.tilt);
+  if (a.perspective != 0.35) c += " --perspective " + Num(a.perspective);
+  if (a.rotation != 30) c += " --rotation " + Num(a.rotation);
   if (a.candidates > 0) c += " --candidates " + std::to_string(a.candidates);
+  if (a.method == "beblid" && a.positive_weight != 0.5) c += " --positive-weight " + Num(a.positive_weight);
+  if (a.method == "beblid" && a.hard_negatives > 0) {
+    c += " --hard-negatives " + Num(a.hard_negatives) + " --remine-every " + std::to_string(a.remine_every);
+  }
   if (a.method == "hashsift") c += " --steps " + std::to_string(a.steps);
   if (a.lr > 0) c += " --lr " + Num(a.lr);
   if (a.gamma > 0) c += " --gamma " + Num(a.gamma);
@@ -72,17 +85,35 @@ int RunTrain(const TrainArgs& a) {
   if (!a.force && std::filesystem::exists(a.out)) {
     throw IoError(a.out, "exists (use --force to replace it)");
   }
-  const std::vector<std::string> all = ListImages(a.images);
-  if (all.empty()) throw IoError(a.images.front(), "no images found");
-  std::vector<std::string> train, held;
-  for (size_t i = 0; i < all.size(); ++i) {
-    (a.holdout_every > 0 && i % static_cast<size_t>(a.holdout_every) == 0 ? held : train).push_back(all[i]);
+  // The hold-out runs over each directory's sorted images, and over the
+  // image files given one by one (sorted) as one more group, so that adding
+  // inputs never changes which images of a directory are held out (`eval
+  // matching` builds its synthetic set from YorkUrban images 0, 5, 10, ...).
+  std::vector<std::vector<std::string>> groups;
+  std::vector<std::string> files;
+  for (const std::string& p : a.images) {
+    if (std::filesystem::is_directory(p)) {
+      groups.push_back(ListImages({p}));
+    } else {
+      files.push_back(p);
+    }
   }
+  if (!files.empty()) groups.push_back(ListImages(files));
+  std::vector<std::string> train, held;
+  for (const std::vector<std::string>& g : groups) {
+    for (size_t i = 0; i < g.size(); ++i) {
+      (a.holdout_every > 0 && i % static_cast<size_t>(a.holdout_every) == 0 ? held : train).push_back(g[i]);
+    }
+  }
+  if (train.empty() && held.empty()) throw IoError(a.images.front(), "no images found");
   if (train.empty()) throw UsageError("no training images left after the hold-out");
   MiningOptions m;
   m.views = a.views;
   m.max_keypoints = a.max_keypoints;
   m.max_points_per_image = a.points_per_image;
+  m.max_tilt = a.tilt;
+  m.max_perspective = a.perspective;
+  m.max_rotation_deg = a.rotation;
   m.threads = a.threads;
   Timer total;
   std::cerr << "Mining patches from " << train.size() << " training images (" << held.size()
@@ -99,6 +130,9 @@ int RunTrain(const TrainArgs& a) {
   o.progress = !a.quiet;
   if (a.candidates > 0) o.candidate_pairs = a.candidates;
   if (a.gamma > 0) o.gamma = a.gamma;
+  o.hard_negatives = a.hard_negatives;
+  o.remine_every = a.remine_every;
+  o.positive_weight = a.positive_weight;
   o.steps = a.steps;
   TrainingLog log;
   std::string text;
@@ -188,7 +222,8 @@ void AddTrainCommand(CLI::App& app, Action* action) {
                   "(default 10000); HashSIFT: triplets per step (default 256)");
   cmd->add_option("--threads", a->threads, "Threads (0 = all)")->capture_default_str();
   cmd->add_option("--holdout-every", a->holdout_every,
-                  "Hold out images 0, K, 2K, ... of the sorted list for validation (0 = none)")
+                  "Hold out images 0, K, 2K, ... of each directory's sorted list (and of the sorted "
+                  "image files given one by one) for validation (0 = none)")
       ->capture_default_str();
   cmd->add_option("--views", a->views, "Warped views per image")->capture_default_str();
   cmd->add_option("--max-keypoints", a->max_keypoints, "ORB keypoints per view")->capture_default_str();
@@ -198,6 +233,28 @@ void AddTrainCommand(CLI::App& app, Action* action) {
   cmd->add_option("--steps", a->steps, "HashSIFT: gradient steps")->capture_default_str();
   cmd->add_option("--lr", a->lr, "BAD: softplus slope (0.04); HashSIFT: Adam step (0.003)");
   cmd->add_option("--gamma", a->gamma, "BEBLID: shared weak-learner weight (default 2.8 / bits)");
+  cmd->add_option("--hard-negatives", a->hard_negatives,
+                  "BEBLID: fraction of the negatives re-mined as the hardest of 256 under the descriptor so far")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  cmd->add_option("--positive-weight", a->positive_weight,
+                  "BEBLID: share of the initial pair weight on the positives (0.5 = balanced; 0.2 = the "
+                  "paper's matching models)")
+      ->check(CLI::Range(0.01, 0.99))
+      ->capture_default_str();
+  cmd->add_option("--remine-every", a->remine_every, "BEBLID: bits between re-minings of the hard negatives")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--tilt", a->tilt,
+                  "Mining: largest affine tilt of the warps (2 = 60 degrees out of plane; 1 = none)")
+      ->check(CLI::Range(1.0, 8.0))
+      ->capture_default_str();
+  cmd->add_option("--perspective", a->perspective, "Mining: largest foreshortening |h31|,|h32| x half size")
+      ->check(CLI::Range(0.0, 0.95))
+      ->capture_default_str();
+  cmd->add_option("--rotation", a->rotation, "Mining: largest in-plane rotation (degrees)")
+      ->check(CLI::Range(0.0, 180.0))
+      ->capture_default_str();
   cmd->add_option("--manifest", a->manifest, "Record command, seed, inputs and scores in this JSON manifest");
   cmd->add_flag("--quiet", a->quiet, "No progress bar");
   AddForceFlag(cmd, &a->force);

@@ -23,3 +23,8 @@ target_include_directories(lowvis_train_tool PRIVATE ${PROJECT_SOURCE_DIR}/apps/
 target_compile_options(lowvis_train_tool PRIVATE ${LOWVIS_WARNINGS})
 target_link_libraries(lowvis_train_tool PRIVATE lowvis_train lowvis_eval lowvis_lines CLI11::CLI11
   nlohmann_json::nlohmann_json)
+
+# Strong-viewpoint validation sequences from held-out images (not built by default).
+add_executable(lowvis_hard_sequences EXCLUDE_FROM_ALL tools/hard_sequences.cc)
+target_compile_options(lowvis_hard_sequences PRIVATE ${LOWVIS_WARNINGS})
+target_link_libraries(lowvis_hard_sequences PRIVATE lowvis_eval lowvis_core)

@@ -23,6 +23,9 @@ void MiningOptions::Validate() const {
   LOWVIS_CHECK_ARG(max_keypoints >= 10, "max_keypoints", ">= 10", max_keypoints);
   LOWVIS_CHECK_ARG(min_difficulty >= 0 && min_difficulty <= max_difficulty && max_difficulty <= 1,
                    "difficulty", "0 <= min <= max <= 1", max_difficulty);
+  LOWVIS_CHECK_ARG(max_rotation_deg >= 0 && max_rotation_deg <= 180, "max_rotation_deg", "0..180", max_rotation_deg);
+  LOWVIS_CHECK_ARG(max_perspective >= 0 && max_perspective < 1, "max_perspective", "in [0, 1)", max_perspective);
+  LOWVIS_CHECK_ARG(max_tilt >= 1 && max_tilt <= 8, "max_tilt", "1..8", max_tilt);
   LOWVIS_CHECK_ARG(max_distance_px > 0, "max_distance_px", "> 0", max_distance_px);
   LOWVIS_CHECK_ARG(max_points_per_image >= 1, "max_points_per_image", ">= 1", max_points_per_image);
   LOWVIS_CHECK_ARG(patch_scale > 0, "patch_scale", "> 0", patch_scale);
@@ -75,9 +78,22 @@ ImagePatches MineImage(const cv::Mat& gray, uint64_t seed, const MiningOptions& 
   std::vector<std::vector<cv::KeyPoint>> view_kps(static_cast<size_t>(o.views));
   std::vector<cv::Mat> views(static_cast<size_t>(o.views));
   SequenceOptions so;
+  so.max_rotation_deg = o.max_rotation_deg;
+  so.max_perspective = o.max_perspective;
   for (int v = 0; v < o.views; ++v) {
     const double difficulty = rng.Uniform(o.min_difficulty, o.max_difficulty);
-    const cv::Matx33d H = RandomViewHomography(gray.size(), difficulty, rng, so);
+    cv::Matx33d H = RandomViewHomography(gray.size(), difficulty, rng, so);
+    if (o.max_tilt > 1) {
+      // Area-preserving compression by t along direction phi about the image centre.
+      const double t = std::exp(rng.Uniform(0, difficulty * std::log(o.max_tilt)));
+      const double phi = rng.Uniform(0, CV_PI);
+      const double c = std::cos(phi), s = std::sin(phi), a = std::sqrt(t), b = 1.0 / std::sqrt(t);
+      const cv::Matx22d A = cv::Matx22d(c, -s, s, c) * cv::Matx22d(b, 0, 0, a) * cv::Matx22d(c, s, -s, c);
+      const double cx = 0.5 * (gray.cols - 1), cy = 0.5 * (gray.rows - 1);
+      const cv::Matx33d T(A(0, 0), A(0, 1), cx - A(0, 0) * cx - A(0, 1) * cy,
+                          A(1, 0), A(1, 1), cy - A(1, 0) * cx - A(1, 1) * cy, 0, 0, 1);
+      H = T * H;
+    }
     cv::Mat view = WarpImage(gray, H, gray.size());
     RandomPhotometricChange(&view, rng, so);
     views[static_cast<size_t>(v)] = view;

@@ -19,6 +19,14 @@ struct MiningOptions {
   int max_keypoints = 1500;      // ORB keypoints per view
   double min_difficulty = 0.2;   // view difficulty drawn in [min, max] (SequenceOptions scaling)
   double max_difficulty = 1.0;
+  // Viewpoint strength of the warps (SequenceOptions units): in-plane
+  // rotation, foreshortening |h31|,|h32| * half size, and an affine tilt
+  // (compression by t along a random direction, the local effect of an
+  // out-of-plane rotation by acos(1/t): t = 2 is 60 degrees), t drawn
+  // log-uniformly in [1, max_tilt^difficulty]; max_tilt 1 draws nothing.
+  double max_rotation_deg = 30;
+  double max_perspective = 0.35;
+  double max_tilt = 1.0;
   double max_distance_px = 2.0;  // a view keypoint within this of the projection is the same point
   double max_log_scale = 0.25;   // |log(size ratio / expected ratio)|
   double max_angle_deg = 25;     // orientation vs the homography's prediction

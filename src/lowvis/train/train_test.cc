@@ -1,3 +1,4 @@
+#include <cmath>
 #include <filesystem>
 
 #include <gtest/gtest.h>
@@ -98,6 +99,29 @@ TEST(Training, BeblidIsDeterministicAndItsLossDecreases) {
   for (size_t k = 0; k < 256; ++k) ASSERT_TRUE(t1.features[k] == t2.features[k]) << "feature " << k;
   for (size_t k = 1; k < log1.loss.size(); ++k) EXPECT_LE(log1.loss[k], log1.loss[k - 1] + 1e-12);
   EXPECT_LT(log1.validation.back().second.fpr95, 0.5);
+}
+
+TEST(Training, BeblidWithHardNegativesIsDeterministicAndSeparatesHeldOut) {
+  std::vector<std::string> train, held;
+  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  MiningOptions m = SmallMining(2);
+  m.max_tilt = 1.5;  // tilted warps
+  const PatchSet tr = MinePatches(train, 3, m);
+  const PatchSet va = MinePatches(held, 4, m);
+  TrainingLog log1, log2;
+  TrainingOptions o = SmallTraining(1);
+  o.hard_negatives = 0.5;
+  o.remine_every = 8;
+  const BoxTable t1 = TrainBeblid(tr, &va, o, &log1);
+  o.threads = 2;
+  const BoxTable t2 = TrainBeblid(tr, nullptr, o, &log2);
+  for (size_t k = 0; k < 256; ++k) ASSERT_TRUE(t1.features[k] == t2.features[k]) << "feature " << k;
+  // The loss is not monotone here: re-mining adds harder negatives, and on
+  // the re-weighted hard set the best of few candidates may not beat chance.
+  ASSERT_EQ(log1.loss.size(), 256u);
+  for (double l : log1.loss) EXPECT_TRUE(std::isfinite(l));
+  EXPECT_LT(log1.validation.back().second.fpr95, 0.5);
+  EXPECT_GT(log1.validation.back().second.verification_ap, 0.5) << "chance is 1/6";
 }
 
 TEST(Training, HashSiftLossDecreasesAndSeparatesHeldOut) {

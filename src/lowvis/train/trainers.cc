@@ -25,6 +25,9 @@ void TrainingOptions::Validate() const {
   LOWVIS_CHECK_ARG(pairs >= 10, "pairs", ">= 10", pairs);
   LOWVIS_CHECK_ARG(candidate_pairs >= 1, "candidate_pairs", ">= 1", candidate_pairs);
   LOWVIS_CHECK_ARG(gamma >= 0, "gamma", ">= 0", gamma);
+  LOWVIS_CHECK_ARG(hard_negatives >= 0 && hard_negatives <= 1, "hard_negatives", "in [0, 1]", hard_negatives);
+  LOWVIS_CHECK_ARG(positive_weight > 0 && positive_weight < 1, "positive_weight", "in (0, 1)", positive_weight);
+  LOWVIS_CHECK_ARG(remine_every >= 1, "remine_every", ">= 1", remine_every);
   LOWVIS_CHECK_ARG(triplets >= 10, "triplets", ">= 10", triplets);
   LOWVIS_CHECK_ARG(negative_candidates >= 1, "negative_candidates", ">= 1", negative_candidates);
   LOWVIS_CHECK_ARG(lr > 0, "lr", "> 0", lr);
@@ -169,6 +172,39 @@ BoxTable MakeTable(const std::string& kind, int bits, const std::vector<BoxFeatu
   return t;
 }
 
+// Sets bit `bit` of every training patch's code under feature f (the exact
+// extraction rule: box sums compared with threshold x area).
+void AddBit(const PatchSet& train, const BoxFeature& f, int bit, int threads, cv::Mat* codes) {
+  const int P = train.size();
+  ParallelFor(0, (P + 255) / 256, threads, [&](int blk) {
+    const int end = std::min(P, (blk + 1) * 256);
+    const double area = (2.0 * f.r + 1) * (2.0 * f.r + 1);
+    for (int i = blk * 256; i < end; ++i) {
+      const cv::Mat patch = train.Patch(i);
+      int64_t s1 = 0, s2 = 0;
+      for (int dy = -f.r; dy <= f.r; ++dy) {
+        const uint8_t* r1 = patch.ptr<uint8_t>(f.y1 + dy);
+        const uint8_t* r2 = patch.ptr<uint8_t>(f.y2 + dy);
+        for (int dx = -f.r; dx <= f.r; ++dx) {
+          s1 += r1[f.x1 + dx];
+          s2 += r2[f.x2 + dx];
+        }
+      }
+      if (static_cast<double>(s1 - s2) <= static_cast<double>(f.threshold) * area) {
+        codes->at<uint8_t>(i, bit / 8) |= static_cast<uint8_t>(1u << (7 - bit % 8));
+      }
+    }
+  });
+}
+
+int CodeHamming(const cv::Mat& codes, int i, int j) {
+  const uint64_t* a = codes.ptr<uint64_t>(i);
+  const uint64_t* b = codes.ptr<uint64_t>(j);
+  int d = 0;
+  for (int k = 0; k < codes.cols / 8; ++k) d += __builtin_popcountll(a[k] ^ b[k]);
+  return d;
+}
+
 }  // namespace
 
 cv::Mat PartialBoxDescriptors(const PatchSet& set, const std::vector<BoxFeature>& features) {
@@ -211,19 +247,75 @@ BoxTable TrainBeblid(const PatchSet& train, const PatchSet* validation, const Tr
     pairs.b.push_back(b);
     pairs.label.push_back(-1);
   }
-  std::vector<int> pos;
-  const std::vector<int> idx = Unique(pairs.a, pairs.b, &pos, train.size());
+  std::vector<int> pos, idx;
   const int np = pairs.size();
   std::vector<int> pa(static_cast<size_t>(np)), pb(static_cast<size_t>(np));
-  for (int i = 0; i < np; ++i) {
-    pa[static_cast<size_t>(i)] = pos[static_cast<size_t>(pairs.a[static_cast<size_t>(i)])];
-    pb[static_cast<size_t>(i)] = pos[static_cast<size_t>(pairs.b[static_cast<size_t>(i)])];
-  }
+  auto index_pairs = [&]() {
+    idx = Unique(pairs.a, pairs.b, &pos, train.size());
+    for (int i = 0; i < np; ++i) {
+      pa[static_cast<size_t>(i)] = pos[static_cast<size_t>(pairs.a[static_cast<size_t>(i)])];
+      pb[static_cast<size_t>(i)] = pos[static_cast<size_t>(pairs.b[static_cast<size_t>(i)])];
+    }
+  };
+  index_pairs();
   // Class-balanced initial weights.
-  std::vector<double> w(static_cast<size_t>(np));
+  std::vector<double> w(static_cast<size_t>(np)), w0;
   const int npos = static_cast<int>(std::count(pairs.label.begin(), pairs.label.end(), 1));
-  for (int i = 0; i < np; ++i) w[static_cast<size_t>(i)] = pairs.label[static_cast<size_t>(i)] > 0 ? 0.5 / npos : 0.5 / (np - npos);
+  const double wp = o.positive_weight;
+  for (int i = 0; i < np; ++i) w[static_cast<size_t>(i)] = pairs.label[static_cast<size_t>(i)] > 0 ? wp / npos : (1 - wp) / (np - npos);
+  w0 = w;
   const double gamma = o.gamma > 0 ? o.gamma : 2.8 / o.bits;
+  // Hard negatives: the last `hard` pairs, re-mined under the current codes.
+  const int hard = static_cast<int>(std::lround(o.hard_negatives * (np - npos)));
+  const int P = train.size();
+  std::map<int, std::vector<int>> by_image;
+  for (int i = 0; i < P; ++i) by_image[train.image[static_cast<size_t>(i)]].push_back(i);
+  cv::Mat codes;
+  if (hard > 0) codes = cv::Mat(P, o.bits / 8, CV_8U, cv::Scalar(0));
+  std::vector<std::vector<int>> cand_neg;
+  auto remine = [&](int bits_so_far) {
+    // Anchors and candidate pools drawn on this thread (determinism).
+    cand_neg.assign(static_cast<size_t>(hard), {});
+    std::vector<int> anchors(static_cast<size_t>(hard));
+    for (int h = 0; h < hard; ++h) {
+      const int a = pool[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(pool.size()) - 1))];
+      anchors[static_cast<size_t>(h)] = a;
+      const std::vector<int>& same = by_image[train.image[static_cast<size_t>(a)]];
+      std::vector<int>& cn = cand_neg[static_cast<size_t>(h)];
+      for (int k = 0; k < o.negative_candidates; ++k) {
+        const int c = k % 2 == 0 ? same[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(same.size()) - 1))]
+                                 : rng.UniformInt(0, P - 1);
+        if (train.point[static_cast<size_t>(c)] != train.point[static_cast<size_t>(a)]) cn.push_back(c);
+      }
+    }
+    ParallelFor(0, hard, o.threads, [&](int h) {
+      const int a = anchors[static_cast<size_t>(h)];
+      const std::vector<int>& cn = cand_neg[static_cast<size_t>(h)];
+      const size_t slot = static_cast<size_t>(np - hard + h);
+      if (cn.empty()) return;  // keep the previous negative
+      int best = cn[0], bd = CodeHamming(codes, a, cn[0]);
+      for (size_t k = 1; k < cn.size(); ++k) {
+        const int d = CodeHamming(codes, a, cn[k]);
+        if (d < bd) {
+          bd = d;
+          best = cn[k];
+        }
+      }
+      pairs.a[slot] = a;
+      pairs.b[slot] = best;
+    });
+    index_pairs();
+    // Boosting weights of the current margins: sum_k h_k(x) h_k(y) = K - 2 d.
+    double sum = 0;
+    for (int i = 0; i < np; ++i) {
+      const int d = CodeHamming(codes, pairs.a[static_cast<size_t>(i)], pairs.b[static_cast<size_t>(i)]);
+      w[static_cast<size_t>(i)] = w0[static_cast<size_t>(i)] *
+                                  std::exp(-gamma * pairs.label[static_cast<size_t>(i)] * (bits_so_far - 2.0 * d));
+      sum += w[static_cast<size_t>(i)];
+    }
+    for (double& x : w) x /= sum;
+    return std::log(sum);
+  };
   constexpr int kQ = 1, kOff = 255 * kQ, kBins = 2 * kOff + 1;
   PatchPairs val_pairs;
   if (validation) val_pairs = ValidationPairs(*validation, o.seed + 7);
@@ -231,7 +323,9 @@ BoxTable TrainBeblid(const PatchSet& train, const PatchSet* validation, const Tr
   std::vector<int16_t> resp;
   Progress progress(o.progress, "beblid-" + std::to_string(o.bits), o.bits);
   std::string note;
+  double log_z = 0;  // log of sum_i w0_i exp(-gamma l_i m_i) after re-mining
   for (int it = 0; it < o.bits; ++it) {
+    if (hard > 0 && it > 0 && it % o.remine_every == 0) log_z = remine(it);
     std::vector<Candidate> cands;
     for (const BoxFeature& f : DrawCandidates(rng, o.candidate_pairs)) cands.push_back(MakeCandidate(f, kQ));
     ComputeResponses(train.patches, idx, cands, o.threads, &resp);
@@ -282,7 +376,13 @@ BoxTable TrainBeblid(const PatchSet& train, const PatchSet* validation, const Tr
     }
     for (double& x : w) x /= sum;
     // Exponential loss of the current model (relative to the start), tracked as log-sum.
-    loss = (log->loss.empty() ? 0.0 : log->loss.back()) + std::log(sum);
+    if (hard > 0) {
+      log_z += std::log(sum);
+      loss = log_z;
+      AddBit(train, f, it, o.threads, &codes);
+    } else {
+      loss = (log->loss.empty() ? 0.0 : log->loss.back()) + std::log(sum);
+    }
     log->loss.push_back(loss);
     if (validation && ((it + 1) % o.validate_every == 0 || it + 1 == o.bits)) {
       const PatchScores s = EvaluatePatchDescriptors(PartialBoxDescriptors(*validation, selected), *validation, val_pairs, o.threads);
@@ -436,25 +536,7 @@ BoxTable TrainBad(const PatchSet& train, const PatchSet* validation, const Train
     log->loss_before.push_back(base / T);
     log->loss.push_back(best_loss[static_cast<size_t>(bc)] / T);
     // New bit for every training patch (exact extraction rule).
-    ParallelFor(0, (P + 255) / 256, o.threads, [&](int blk) {
-      const int end = std::min(P, (blk + 1) * 256);
-      const double area = (2.0 * f.r + 1) * (2.0 * f.r + 1);
-      for (int i = blk * 256; i < end; ++i) {
-        const cv::Mat patch = train.Patch(i);
-        int64_t s1 = 0, s2 = 0;
-        for (int dy = -f.r; dy <= f.r; ++dy) {
-          const uint8_t* r1 = patch.ptr<uint8_t>(f.y1 + dy);
-          const uint8_t* r2 = patch.ptr<uint8_t>(f.y2 + dy);
-          for (int dx = -f.r; dx <= f.r; ++dx) {
-            s1 += r1[f.x1 + dx];
-            s2 += r2[f.x2 + dx];
-          }
-        }
-        if (static_cast<double>(s1 - s2) <= static_cast<double>(f.threshold) * area) {
-          codes.at<uint8_t>(i, it / 8) |= static_cast<uint8_t>(1u << (7 - it % 8));
-        }
-      }
-    });
+    AddBit(train, f, it, o.threads, &codes);
     if (validation && ((it + 1) % o.validate_every == 0 || it + 1 == o.bits)) {
       const PatchScores s = EvaluatePatchDescriptors(PartialBoxDescriptors(*validation, selected), *validation, val_pairs, o.threads);
       log->validation.push_back({it + 1, s});

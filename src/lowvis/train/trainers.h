@@ -7,6 +7,12 @@
 //    point pairs with every box size that fits, and finds the best threshold
 //    of each in O(pairs + bins) with a histogram of signed pair weights
 //    (responses quantised to 1 grey level; thresholds at half levels).
+//    With hard_negatives > 0, that fraction of the negatives is re-drawn every
+//    remine_every bits as the hardest of negative_candidates (half from the
+//    anchor's image) under the descriptor so far, and every pair weight is
+//    reset to the boosting weight of its current margin,
+//    w ~ w0 exp(-gamma l (K - 2 d_Hamming)), which is what the updates give
+//    a pair that was there from the start.
 //  - BAD (RA-L 2021): greedy selection, one bit per iteration, of the
 //    candidate and threshold that most lower a soft triplet ranking loss
 //    sum softplus(lr * (d(a,p) - d(a,n))) on freshly drawn triplets whose
@@ -36,6 +42,11 @@ struct TrainingOptions {
   int pairs = 12000;            // positive pairs drawn from the training set (BEBLID: plus 4x negatives)
   int candidate_pairs = 100;    // box: random point pairs per iteration (x all box sizes)
   double gamma = 0;             // BEBLID shared weight (0 = 2.8 / bits)
+  double hard_negatives = 0;    // BEBLID: fraction of the negatives re-mined as the hardest of
+                                // negative_candidates under the current descriptor (0 = random only)
+  double positive_weight = 0.5;  // BEBLID: share of the initial weight on the positives (0.5 = class
+                                // balance; the paper's matching "-M" models: 20 % positives, uniform)
+  int remine_every = 16;        // BEBLID: bits between re-minings of the hard negatives
   int triplets = 10000;         // BAD: triplets per iteration
   int negative_candidates = 256;  // BAD/HashSIFT: hard-negative pool per triplet
   double lr = 0.04;             // BAD: softplus slope; HashSIFT: Adam step

@@ -29,7 +29,8 @@ static double ThreadMs() {
   return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
-static double Median(const DescriptorExtractor& ex, const cv::Mat& img, const std::vector<cv::KeyPoint>& kps, int reps) {
+static double Median(const DescriptorExtractor& ex, const cv::Mat& img, const std::vector<cv::KeyPoint>& kps, int reps,
+                     bool wall = false) {
   std::vector<double> t;
   for (int r = 0; r < reps + 1; ++r) {
     std::vector<cv::KeyPoint> k = kps;
@@ -37,7 +38,7 @@ static double Median(const DescriptorExtractor& ex, const cv::Mat& img, const st
     Timer timer;
     const double c0 = ThreadMs();
     ex.Compute(img, &k, &d);
-    if (r > 0) t.push_back(g_threads == 1 ? ThreadMs() - c0 : timer.ElapsedMs());
+    if (r > 0) t.push_back(g_threads == 1 && !wall ? ThreadMs() - c0 : timer.ElapsedMs());
   }
   std::sort(t.begin(), t.end());
   return t[t.size() / 2];
@@ -94,8 +95,25 @@ int main(int argc, char** argv) {
     }
     const double ms = Median(*ex, img, kps, reps);
     const bool hs = name.rfind("hashsift", 0) == 0;
-    std::printf("%-13s %.2f ms  (%.2fx %s)%s\n", name.c_str(), ms, ms / (hs ? sift : orb), hs ? "sift" : "orb",
-                HasEmbeddedTable(name) ? "" : "  [random table]");
+    std::string scaling;
+    if (threads > 1) {
+      // Scaling within one call: wall time of the same extractor at 1 thread
+      // over its wall time at `threads` threads.
+      LearnedDescriptorOptions o1;
+      o1.threads = 1;
+      std::unique_ptr<DescriptorExtractor> one;
+      if (const auto* b = dynamic_cast<const BoxDescriptorExtractor*>(ex.get())) {
+        one = std::make_unique<BoxDescriptorExtractor>(b->table(), o1);
+      } else {
+        one = std::make_unique<HashSiftExtractor>(dynamic_cast<const HashSiftExtractor&>(*ex).table(), o1);
+      }
+      const double ms1 = Median(*one, img, kps, reps, true);
+      char buf[96];
+      std::snprintf(buf, sizeof(buf), "  1-thread %.2f ms, scaling %.2fx", ms1, ms1 / ms);
+      scaling = buf;
+    }
+    std::printf("%-13s %.2f ms  (%.2fx %s)%s%s\n", name.c_str(), ms, ms / (hs ? sift : orb), hs ? "sift" : "orb",
+                scaling.c_str(), HasEmbeddedTable(name) ? "" : "  [random table]");
   }
   return 0;
 }
