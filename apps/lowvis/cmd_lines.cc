@@ -2,7 +2,6 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
-
 #include <opencv2/imgcodecs.hpp>
 
 #include "cli_common.h"
@@ -47,8 +46,7 @@ int RunLines(const LinesArgs& args) {
     for (const Segment& s : segments) segs.push_back({s.x0, s.y0, s.x1, s.y1, s.score});
     entry["segments"] = std::move(segs);
     out["images"].push_back(std::move(entry));
-    log << path << ": " << segments.size() << " segments in " << ms << " ms (" << args.detector
-        << ")\n";
+    log << path << ": " << segments.size() << " segments in " << ms << " ms (" << args.detector << ")\n";
     if (!args.draw.empty()) {
       const std::string file =
           (std::filesystem::path(args.draw) / (Stem(path) + "_" + args.detector + ".png")).string();
@@ -70,7 +68,8 @@ void AddLinesCommand(CLI::App& app, Action* action) {
   cmd->add_option("--detector", args->detector, "Detector")
       ->check(CLI::IsMember(LineDetectorNames()))
       ->capture_default_str();
-  cmd->add_option("--json", args->json,
+  cmd->add_option("--json",
+                  args->json,
                   "Write {detector, images: [{path, width, height, ms, segments: [[x0,y0,x1,y1,score]]}]} "
                   "to FILE, or '-' for stdout (pixel centres at integer coordinates)");
   cmd->add_option("--draw", args->draw, "Write each image with its segments drawn into DIR");

@@ -94,8 +94,10 @@ bool IsSingular(const cv::Matx33d& h) {
 }
 
 // Clipped warped copies of the visible segments.
-std::vector<Segment> VisibleWarped(const std::vector<Segment>& segments, const cv::Matx33d& h,
-                                   cv::Size target, double min_fraction,
+std::vector<Segment> VisibleWarped(const std::vector<Segment>& segments,
+                                   const cv::Matx33d& h,
+                                   cv::Size target,
+                                   double min_fraction,
                                    std::vector<Segment>* visible_originals) {
   std::vector<Segment> warped;
   for (const Segment& s : segments) {
@@ -114,9 +116,25 @@ std::vector<Segment> VisibleWarped(const std::vector<Segment>& segments, const c
   return warped;
 }
 
+// The clipped warped segments mapped back through `h` (the inverse of the warp
+// that made them); an original is kept where the mapping fails numerically.
+std::vector<Segment> MapBack(const std::vector<Segment>& warped,
+                             const cv::Matx33d& h,
+                             const std::vector<Segment>& originals) {
+  std::vector<Segment> back;
+  back.reserve(warped.size());
+  for (size_t i = 0; i < warped.size(); ++i) {
+    std::optional<Segment> b = WarpSegment(warped[i], h);
+    back.push_back(b ? *b : originals[i]);
+  }
+  return back;
+}
+
 // Nearest structural and orthogonal distance of each query to `refs`.
-void NearestDistances(const std::vector<Segment>& queries, const std::vector<Segment>& refs,
-                      std::vector<double>* structural, std::vector<double>* orthogonal) {
+void NearestDistances(const std::vector<Segment>& queries,
+                      const std::vector<Segment>& refs,
+                      std::vector<double>* structural,
+                      std::vector<double>* orthogonal) {
   for (const Segment& q : queries) {
     double best_s = kInf, best_o = kInf;
     for (const Segment& r : refs) {
@@ -129,8 +147,7 @@ void NearestDistances(const std::vector<Segment>& queries, const std::vector<Seg
 }
 
 // Fraction repeated and mean distance of the repeated ones at `eps`.
-void Summarize(const std::vector<double>& nearest, double eps, double* rep, double* le,
-               int* count) {
+void Summarize(const std::vector<double>& nearest, double eps, double* rep, double* le, int* count) {
   int n = 0;
   double sum = 0;
   for (double d : nearest) {
@@ -146,8 +163,8 @@ void Summarize(const std::vector<double>& nearest, double eps, double* rep, doub
 
 // Clips (x0, y0)-(x1, y1) in place to [xmin, xmax] x [ymin, ymax] (Liang-Barsky).
 // Returns false, leaving the inputs unchanged, when no part lies inside.
-bool ClipToBox(double* x0, double* y0, double* x1, double* y1, double xmin, double ymin,
-               double xmax, double ymax) {
+bool ClipToBox(
+    double* x0, double* y0, double* x1, double* y1, double xmin, double ymin, double xmax, double ymax) {
   const double dx = *x1 - *x0;
   const double dy = *y1 - *y0;
   const double p[4] = {-dx, dx, -dy, dy};
@@ -179,12 +196,18 @@ bool ClipToBox(double* x0, double* y0, double* x1, double* y1, double xmin, doub
 LineDetectionScores ScoreLineDetection(const std::vector<Segment>& detected,
                                        const std::vector<Segment>& gt,
                                        const LineMatchOptions& options) {
-  LOWVIS_CHECK_ARG(options.max_center_distance_px >= 0, "options.max_center_distance_px",
-                   "a value >= 0", options.max_center_distance_px);
+  LOWVIS_CHECK_ARG(options.max_center_distance_px >= 0,
+                   "options.max_center_distance_px",
+                   "a value >= 0",
+                   options.max_center_distance_px);
   LOWVIS_CHECK_ARG(options.max_angle_deg >= 0 && options.max_angle_deg <= 90,
-                   "options.max_angle_deg", "a value in [0, 90]", options.max_angle_deg);
+                   "options.max_angle_deg",
+                   "a value in [0, 90]",
+                   options.max_angle_deg);
   LOWVIS_CHECK_ARG(options.min_coverage >= 0 && options.min_coverage <= 1,
-                   "options.min_coverage", "a value in [0, 1]", options.min_coverage);
+                   "options.min_coverage",
+                   "a value in [0, 1]",
+                   options.min_coverage);
 
   const std::vector<Line> det = NonDegenerateLines(detected);
   const std::vector<Line> ref = NonDegenerateLines(gt);
@@ -243,7 +266,7 @@ LineDetectionScores MeanScores(const std::vector<LineDetectionScores>& per_image
     m.detected_length += s.detected_length;
     m.gt_length += s.gt_length;
   }
-  const double n = static_cast<double>(per_image.size());
+  const auto n = static_cast<double>(per_image.size());
   m.precision /= n;
   m.recall /= n;
   m.f_score /= n;
@@ -262,8 +285,7 @@ std::optional<Segment> WarpSegment(const Segment& segment, const cv::Matx33d& H)
   out.y0 = static_cast<float>(a[1] / a[2]);
   out.x1 = static_cast<float>(b[0] / b[2]);
   out.y1 = static_cast<float>(b[1] / b[2]);
-  if (!std::isfinite(out.x0) || !std::isfinite(out.y0) || !std::isfinite(out.x1) ||
-      !std::isfinite(out.y1)) {
+  if (!std::isfinite(out.x0) || !std::isfinite(out.y0) || !std::isfinite(out.x1) || !std::isfinite(out.y1)) {
     return std::nullopt;
   }
   return out;
@@ -271,11 +293,9 @@ std::optional<Segment> WarpSegment(const Segment& segment, const cv::Matx33d& H)
 
 bool ClipSegmentToRect(Segment* segment, cv::Size size) {
   LOWVIS_CHECK_ARG(segment != nullptr, "segment", "a non-null pointer", "nullptr");
-  LOWVIS_CHECK_ARG(size.width > 0 && size.height > 0, "size", "a positive width and height",
-                   size);
+  LOWVIS_CHECK_ARG(size.width > 0 && size.height > 0, "size", "a positive width and height", size);
   double x0 = segment->x0, y0 = segment->y0, x1 = segment->x1, y1 = segment->y1;
-  if (!ClipToBox(&x0, &y0, &x1, &y1, 0.0, 0.0, size.width - 1.0,
-                           size.height - 1.0)) {
+  if (!ClipToBox(&x0, &y0, &x1, &y1, 0.0, 0.0, size.width - 1.0, size.height - 1.0)) {
     return false;
   }
   segment->x0 = static_cast<float>(x0);
@@ -311,18 +331,18 @@ double LengthRepeatability(const std::vector<Segment>& warped1,
                            const std::vector<Segment>& visible1,
                            double eps);
 
-RepeatabilityScores LineRepeatability(const std::vector<Segment>& s1, cv::Size size1,
-                                      const std::vector<Segment>& s2, cv::Size size2,
+RepeatabilityScores LineRepeatability(const std::vector<Segment>& s1,
+                                      cv::Size size1,
+                                      const std::vector<Segment>& s2,
+                                      cv::Size size2,
                                       const cv::Matx33d& H_1to2,
                                       const RepeatabilityOptions& options) {
-  LOWVIS_CHECK_ARG(size1.width > 0 && size1.height > 0, "size1", "a positive width and height",
-                   size1);
-  LOWVIS_CHECK_ARG(size2.width > 0 && size2.height > 0, "size2", "a positive width and height",
-                   size2);
-  LOWVIS_CHECK_ARG(!IsSingular(H_1to2), "H_1to2", "a finite non-singular homography",
-                   cv::Mat(H_1to2));
+  LOWVIS_CHECK_ARG(size1.width > 0 && size1.height > 0, "size1", "a positive width and height", size1);
+  LOWVIS_CHECK_ARG(size2.width > 0 && size2.height > 0, "size2", "a positive width and height", size2);
+  LOWVIS_CHECK_ARG(!IsSingular(H_1to2), "H_1to2", "a finite non-singular homography", cv::Mat(H_1to2));
   LOWVIS_CHECK_ARG(options.min_visible_fraction >= 0 && options.min_visible_fraction <= 1,
-                   "options.min_visible_fraction", "a value in [0, 1]",
+                   "options.min_visible_fraction",
+                   "a value in [0, 1]",
                    options.min_visible_fraction);
   for (double eps : options.epsilons) {
     LOWVIS_CHECK_ARG(eps >= 0, "options.epsilons", "values >= 0", eps);
@@ -335,9 +355,15 @@ RepeatabilityScores LineRepeatability(const std::vector<Segment>& s1, cv::Size s
   const std::vector<Segment> warped2 =
       VisibleWarped(s2, H_2to1, size1, options.min_visible_fraction, &visible2);
 
+  // The references of each side are the other side's visible segments
+  // clipped to the common area, in this side's target frame: the clipped
+  // warped segments mapped back (a homography maps segments to segments), so
+  // both sets of a comparison are clipped alike (METHODS 4.5).
+  const std::vector<Segment> refs2 = MapBack(warped2, H_1to2, visible2);  // s2, frame 2
+  const std::vector<Segment> refs1 = MapBack(warped1, H_2to1, visible1);  // s1, frame 1
   std::vector<double> nearest_s, nearest_o;
-  NearestDistances(warped1, visible2, &nearest_s, &nearest_o);
-  NearestDistances(warped2, visible1, &nearest_s, &nearest_o);
+  NearestDistances(warped1, refs2, &nearest_s, &nearest_o);
+  NearestDistances(warped2, refs1, &nearest_s, &nearest_o);
 
   RepeatabilityScores r;
   r.epsilons = options.epsilons;
@@ -354,7 +380,7 @@ RepeatabilityScores LineRepeatability(const std::vector<Segment>& s1, cv::Size s
     r.repeatability_orthogonal.push_back(rep);
     r.localization_error_orthogonal.push_back(le);
     r.num_repeated_orthogonal.push_back(count);
-    r.repeatability_length.push_back(LengthRepeatability(warped1, visible2, warped2, visible1, eps));
+    r.repeatability_length.push_back(LengthRepeatability(warped1, refs2, warped2, refs1, eps));
   }
   return r;
 }
@@ -437,8 +463,7 @@ RepeatabilityScores MeanRepeatability(const std::vector<RepeatabilityScores>& pe
                          r.localization_error_structural.size() == k &&
                          r.repeatability_orthogonal.size() == k &&
                          r.localization_error_orthogonal.size() == k &&
-                         r.num_repeated_structural.size() == k &&
-                         r.num_repeated_orthogonal.size() == k,
+                         r.num_repeated_structural.size() == k && r.num_repeated_orthogonal.size() == k,
                      "per_pair[" + std::to_string(p) + "]",
                      "the epsilons of per_pair[0] and one value per epsilon",
                      std::to_string(r.epsilons.size()) + " epsilons");
@@ -460,7 +485,7 @@ RepeatabilityScores MeanRepeatability(const std::vector<RepeatabilityScores>& pe
       }
     }
   }
-  const double n = static_cast<double>(per_pair.size());
+  const auto n = static_cast<double>(per_pair.size());
   for (size_t e = 0; e < k; ++e) {
     m.repeatability_structural[e] /= n;
     m.repeatability_orthogonal[e] /= n;

@@ -2,10 +2,9 @@
 // PAMI 2018 evaluator) and repeatability under a known homography.
 #pragma once
 
+#include <opencv2/core.hpp>
 #include <optional>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "lowvis/lines/segment.h"
 
@@ -85,7 +84,9 @@ std::optional<Segment> WarpSegment(const Segment& segment, const cv::Matx33d& H)
 // *segment unchanged, when no part of it lies in the rectangle.
 bool ClipSegmentToRect(Segment* segment, cv::Size size);
 
-// Structural distance 0.5 * min(|a-a'| + |b-b'|, |a-b'| + |b-a'|).
+// Structural distance 0.5 * min(|a-a'| + |b-b'|, |a-b'| + |b-a'|): METHODS
+// 4.5's d_s halved as in SOLD2, i.e. the mean endpoint distance, so that eps
+// reads in pixels per endpoint.
 double StructuralDistance(const Segment& l1, const Segment& l2);
 
 // Mean of the four distances from each segment's endpoints to the other's
@@ -98,16 +99,21 @@ double OrthogonalDistance(const Segment& l1, const Segment& l2);
 // by H_1to2 (x2 ~ H_1to2 x1). Each s1 segment is warped into image 2 and clipped
 // to it; it is visible if the warp is valid and the clipped length is >=
 // min_visible_fraction of the warped length (likewise s2 into image 1 with the
-// inverse). Zero-length segments are never visible. The s1 side compares the
-// clipped warped visible s1 with the visible s2 in image 2's frame; the s2 side
-// compares the clipped warped visible s2 with the visible s1 in image 1's frame.
+// inverse). Zero-length segments are never visible. Both sets of a comparison
+// are clipped to the common area: the s1 side compares the clipped warped
+// visible s1 with the visible s2 clipped to image 1's view (the clipped warped
+// s2 mapped back by H_1to2), in image 2's frame; the s2 side likewise in image
+// 1's frame. (So a line that leaves the common area in one image is compared
+// by its common part only.)
 // A line is repeated at eps if the distance to its nearest line on the other
 // side is <= eps. Rep-eps = (repeated in 1 + repeated in 2) / (N1 + N2) over
 // the visible lines; LE-eps = mean distance over the repeated lines. Both are 0
 // when there is nothing to count. Throws std::invalid_argument for empty sizes,
 // a singular H, a negative epsilon or a fraction outside [0, 1].
-RepeatabilityScores LineRepeatability(const std::vector<Segment>& s1, cv::Size size1,
-                                      const std::vector<Segment>& s2, cv::Size size2,
+RepeatabilityScores LineRepeatability(const std::vector<Segment>& s1,
+                                      cv::Size size1,
+                                      const std::vector<Segment>& s2,
+                                      cv::Size size2,
                                       const cv::Matx33d& H_1to2,
                                       const RepeatabilityOptions& options = {});
 

@@ -1,10 +1,10 @@
 // Unit tests of the line detection and repeatability metrics (hand-computed cases).
 #include "lowvis/eval/line_metrics.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <stdexcept>
-
-#include <gtest/gtest.h>
 
 namespace lowvis {
 namespace {
@@ -217,8 +217,7 @@ TEST(OrthogonalDistance, RequiresOverlap) {
 }
 
 std::vector<Segment> Horizontals(double dy) {
-  return {Seg(10, 20 + dy, 90, 20 + dy), Seg(10, 50 + dy, 90, 50 + dy),
-          Seg(10, 80 + dy, 90, 80 + dy)};
+  return {Seg(10, 20 + dy, 90, 20 + dy), Seg(10, 50 + dy, 90, 50 + dy), Seg(10, 80 + dy, 90, 80 + dy)};
 }
 
 TEST(LineRepeatability, IdenticalSetsUnderIdentity) {
@@ -253,8 +252,8 @@ TEST(LineRepeatability, ShiftedByFourPixels) {
 
 TEST(LineRepeatability, ShiftAlongLineKeepsOrthogonalDistanceZero) {
   const cv::Size size(100, 100);
-  const RepeatabilityScores r = LineRepeatability({Seg(10, 20, 60, 20)}, size,
-                                                  {Seg(14, 20, 64, 20)}, size, cv::Matx33d::eye());
+  const RepeatabilityScores r =
+      LineRepeatability({Seg(10, 20, 60, 20)}, size, {Seg(14, 20, 64, 20)}, size, cv::Matx33d::eye());
   EXPECT_DOUBLE_EQ(r.repeatability_structural[0], 0);
   EXPECT_DOUBLE_EQ(r.repeatability_structural[1], 1);
   EXPECT_DOUBLE_EQ(r.repeatability_orthogonal[0], 1);
@@ -281,6 +280,24 @@ TEST(LineRepeatability, LinesOutOfViewAreNotCounted) {
   EXPECT_NEAR(r.localization_error_structural[1], 0, 1e-6);
 }
 
+TEST(LineRepeatability, ComparesBothSetsClippedToTheCommonArea) {
+  const cv::Size size(100, 100);
+  const cv::Matx33d h(1, 0, -50, 0, 1, 0, 0, 0, 1);  // x2 = x1 - 50
+  // s1 spans image 1's part of the common area; s2 is the same line seen
+  // whole in image 2, half of it outside image 1.
+  const std::vector<Segment> s1 = {Seg(50, 50, 99, 50)};  // -> 0..49 in image 2
+  const std::vector<Segment> s2 = {Seg(0, 50, 90, 50)};   // -> 50..140, clipped to 50..99
+  const RepeatabilityScores r = LineRepeatability(s1, size, s2, size, h);
+  EXPECT_EQ(r.n1_visible, 1);
+  EXPECT_EQ(r.n2_visible, 1);
+  // Compared with s2 clipped to 0..49 (not with the whole 0..90, at a
+  // structural distance of 20.5), s1 repeats at distance 0; so does s2.
+  EXPECT_DOUBLE_EQ(r.repeatability_structural[0], 1);
+  EXPECT_NEAR(r.localization_error_structural[0], 0, 1e-6);
+  EXPECT_DOUBLE_EQ(r.repeatability_orthogonal[0], 1);
+  EXPECT_NEAR(r.repeatability_length[0], 1, 1e-6);
+}
+
 TEST(LineRepeatability, EmptySetsGiveZeros) {
   const cv::Size size(100, 100);
   const RepeatabilityScores r = LineRepeatability({}, size, {}, size, cv::Matx33d::eye());
@@ -291,8 +308,7 @@ TEST(LineRepeatability, EmptySetsGiveZeros) {
     EXPECT_EQ(r.repeatability_orthogonal[e], 0);
     EXPECT_EQ(r.localization_error_orthogonal[e], 0);
   }
-  const RepeatabilityScores one = LineRepeatability(Horizontals(0), size, {}, size,
-                                                    cv::Matx33d::eye());
+  const RepeatabilityScores one = LineRepeatability(Horizontals(0), size, {}, size, cv::Matx33d::eye());
   EXPECT_EQ(one.n1_visible, 3);
   EXPECT_EQ(one.repeatability_structural[0], 0);
   EXPECT_EQ(one.localization_error_structural[0], 0);
@@ -300,8 +316,7 @@ TEST(LineRepeatability, EmptySetsGiveZeros) {
 
 TEST(LineRepeatability, RejectsSingularHomography) {
   const cv::Size size(100, 100);
-  EXPECT_THROW(LineRepeatability({}, size, {}, size, cv::Matx33d::zeros()),
-               std::invalid_argument);
+  EXPECT_THROW(LineRepeatability({}, size, {}, size, cv::Matx33d::zeros()), std::invalid_argument);
 }
 
 TEST(MeanRepeatability, AveragesRepAndLeOverPairsWithMatches) {
@@ -311,8 +326,8 @@ TEST(MeanRepeatability, AveragesRepAndLeOverPairsWithMatches) {
   const RepeatabilityScores b =
       LineRepeatability(Horizontals(0), size, Horizontals(0), size, cv::Matx33d::eye());
   const RepeatabilityScores m = MeanRepeatability({a, b});
-  EXPECT_DOUBLE_EQ(m.repeatability_structural[0], 0.5);  // (0 + 1) / 2
-  EXPECT_DOUBLE_EQ(m.localization_error_structural[0], 0);  // only b has matches at 3
+  EXPECT_DOUBLE_EQ(m.repeatability_structural[0], 0.5);      // (0 + 1) / 2
+  EXPECT_DOUBLE_EQ(m.localization_error_structural[0], 0);   // only b has matches at 3
   EXPECT_NEAR(m.localization_error_structural[1], 2, 1e-6);  // (4 + 0) / 2
   EXPECT_EQ(m.n1_visible, 6);
   RepeatabilityScores other = b;

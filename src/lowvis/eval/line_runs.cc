@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <filesystem>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -29,12 +28,13 @@ LineTiming TimeLineDetector(const LineDetectorFactory& factory,
   std::vector<double> per_image_ms(images.size());
   std::vector<size_t> counts(images.size());
   std::vector<std::unique_ptr<LineDetector>> detectors;
+  detectors.reserve(static_cast<size_t>(timing.threads));
   for (int t = 0; t < timing.threads; ++t) detectors.push_back(factory());
   ParallelFor(0, timing.threads, timing.threads, [&](int t) {
     LineDetector& detector = *detectors[static_cast<size_t>(t)];
     Segments segments;
     std::vector<double> ms(static_cast<size_t>(reps));
-    for (size_t i = static_cast<size_t>(t); i < images.size(); i += static_cast<size_t>(timing.threads)) {
+    for (auto i = static_cast<size_t>(t); i < images.size(); i += static_cast<size_t>(timing.threads)) {
       detector.Detect(images[i], &segments);  // warm-up: buffers sized
       for (int r = 0; r < reps; ++r) {
         Timer timer;
@@ -59,8 +59,8 @@ std::vector<HomographyPair> MakeSyntheticPairs(const std::vector<cv::Mat>& image
                                                const std::vector<std::string>& names,
                                                uint64_t seed,
                                                double strength) {
-  LOWVIS_CHECK_ARG(names.size() == images.size(), "names", std::to_string(images.size()) + " names",
-                   names.size());
+  LOWVIS_CHECK_ARG(
+      names.size() == images.size(), "names", std::to_string(images.size()) + " names", names.size());
   std::vector<HomographyPair> pairs;
   Rng rng(seed);
   for (size_t i = 0; i < images.size(); ++i) {
@@ -69,7 +69,8 @@ std::vector<HomographyPair> MakeSyntheticPairs(const std::vector<cv::Mat>& image
     p.image1 = images[i];
     // Image 2 views a random quadrilateral inside image 1, so every pixel of
     // image 2 has a source (no artificial black border edges).
-    const float w = static_cast<float>(images[i].cols - 1), h = static_cast<float>(images[i].rows - 1);
+    const auto w = static_cast<float>(images[i].cols - 1);
+    const auto h = static_cast<float>(images[i].rows - 1);
     auto inset = [&](float extent) { return static_cast<float>(rng.Uniform(0.0, strength) * extent); };
     const cv::Point2f quad[4] = {{inset(w), inset(h)},
                                  {w - inset(w), inset(h)},

@@ -4,10 +4,9 @@
 
 #include <functional>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "lowvis/eval/line_metrics.h"
 #include "lowvis/lines/line_detector.h"
@@ -19,12 +18,12 @@ using LineDetectorFactory = std::function<std::unique_ptr<LineDetector>()>;
 
 // Timing of one detector on one image set.
 struct LineTiming {
-  int images = 0;           // images timed
-  int threads = 1;          // worker threads (images are split between them)
-  double median_ms = 0;     // median over images of the per-image median over reps
-  double min_ms = 0;        // smallest per-image median
-  double max_ms = 0;        // largest per-image median
-  double mean_segments = 0; // mean segment count per image
+  int images = 0;            // images timed
+  int threads = 1;           // worker threads (images are split between them)
+  double median_ms = 0;      // median over images of the per-image median over reps
+  double min_ms = 0;         // smallest per-image median
+  double max_ms = 0;         // largest per-image median
+  double mean_segments = 0;  // mean segment count per image
 };
 
 // Times `factory`'s detector on CV_8UC1 `images`: one warm-up call, then

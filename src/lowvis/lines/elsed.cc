@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-
 #include <opencv2/imgproc.hpp>
 
 #include "lowvis/core/error.h"
@@ -14,39 +13,65 @@ namespace lowvis {
 
 void ElsedOptions::Validate() const {
   LOWVIS_CHECK_ARG(gaussian_ksize <= 2 || gaussian_ksize % 2 == 1,
-                   "ElsedOptions::gaussian_ksize", "an odd size or <= 2 (no blur)", gaussian_ksize);
+                   "ElsedOptions::gaussian_ksize",
+                   "an odd size or <= 2 (no blur)",
+                   gaussian_ksize);
   LOWVIS_CHECK_ARG(gaussian_ksize <= 99, "ElsedOptions::gaussian_ksize", "<= 99", gaussian_ksize);
-  LOWVIS_CHECK_ARG(gaussian_ksize <= 2 || gaussian_sigma > 0,
-                   "ElsedOptions::gaussian_sigma", "> 0", gaussian_sigma);
+  LOWVIS_CHECK_ARG(
+      gaussian_ksize <= 2 || gaussian_sigma > 0, "ElsedOptions::gaussian_sigma", "> 0", gaussian_sigma);
   LOWVIS_CHECK_ARG(gradient_threshold >= 1 && gradient_threshold <= 2040,
-                   "ElsedOptions::gradient_threshold", "a value in [1, 2040]", gradient_threshold);
+                   "ElsedOptions::gradient_threshold",
+                   "a value in [1, 2040]",
+                   gradient_threshold);
   LOWVIS_CHECK_ARG(anchor_threshold >= 0, "ElsedOptions::anchor_threshold", ">= 0", anchor_threshold);
   LOWVIS_CHECK_ARG(scan_interval >= 1, "ElsedOptions::scan_interval", ">= 1", scan_interval);
   LOWVIS_CHECK_ARG(min_line_length >= 3, "ElsedOptions::min_line_length", ">= 3", min_line_length);
-  LOWVIS_CHECK_ARG(line_fit_error_threshold > 0, "ElsedOptions::line_fit_error_threshold", "> 0",
+  LOWVIS_CHECK_ARG(line_fit_error_threshold > 0,
+                   "ElsedOptions::line_fit_error_threshold",
+                   "> 0",
                    line_fit_error_threshold);
-  LOWVIS_CHECK_ARG(pixel_to_segment_distance > 0, "ElsedOptions::pixel_to_segment_distance", "> 0",
+  LOWVIS_CHECK_ARG(pixel_to_segment_distance > 0,
+                   "ElsedOptions::pixel_to_segment_distance",
+                   "> 0",
                    pixel_to_segment_distance);
-  LOWVIS_CHECK_ARG(max_consecutive_outliers >= 0, "ElsedOptions::max_consecutive_outliers", ">= 0",
+  LOWVIS_CHECK_ARG(max_consecutive_outliers >= 0,
+                   "ElsedOptions::max_consecutive_outliers",
+                   ">= 0",
                    max_consecutive_outliers);
-  LOWVIS_CHECK_ARG(window_slide >= 1 && window_slide < min_line_length, "ElsedOptions::window_slide",
-                   "a value in [1, min_line_length)", window_slide);
+  LOWVIS_CHECK_ARG(window_slide >= 1 && window_slide < min_line_length,
+                   "ElsedOptions::window_slide",
+                   "a value in [1, min_line_length)",
+                   window_slide);
   for (size_t i = 0; i < jump_lengths.size(); ++i) {
-    LOWVIS_CHECK_ARG(jump_lengths[i] >= 1 && jump_lengths[i] <= 64, "ElsedOptions::jump_lengths",
-                     "values in [1, 64]", jump_lengths[i]);
-    LOWVIS_CHECK_ARG(i == 0 || jump_lengths[i] > jump_lengths[i - 1], "ElsedOptions::jump_lengths",
-                     "strictly ascending values", jump_lengths[i]);
+    LOWVIS_CHECK_ARG(jump_lengths[i] >= 1 && jump_lengths[i] <= 64,
+                     "ElsedOptions::jump_lengths",
+                     "values in [1, 64]",
+                     jump_lengths[i]);
+    LOWVIS_CHECK_ARG(i == 0 || jump_lengths[i] > jump_lengths[i - 1],
+                     "ElsedOptions::jump_lengths",
+                     "strictly ascending values",
+                     jump_lengths[i]);
   }
-  LOWVIS_CHECK_ARG(junction_eigenvalue_ratio >= 1, "ElsedOptions::junction_eigenvalue_ratio", ">= 1",
+  LOWVIS_CHECK_ARG(junction_eigenvalue_ratio >= 1,
+                   "ElsedOptions::junction_eigenvalue_ratio",
+                   ">= 1",
                    junction_eigenvalue_ratio);
-  LOWVIS_CHECK_ARG(junction_angle_deg > 0 && junction_angle_deg < 90, "ElsedOptions::junction_angle_deg",
-                   "a value in (0, 90)", junction_angle_deg);
+  LOWVIS_CHECK_ARG(junction_angle_deg > 0 && junction_angle_deg < 90,
+                   "ElsedOptions::junction_angle_deg",
+                   "a value in (0, 90)",
+                   junction_angle_deg);
   LOWVIS_CHECK_ARG(validation_threshold_rad > 0 && validation_threshold_rad < M_PI / 2,
-                   "ElsedOptions::validation_threshold_rad", "a value in (0, pi/2)", validation_threshold_rad);
-  LOWVIS_CHECK_ARG(validation_endpoint_skip >= 0, "ElsedOptions::validation_endpoint_skip", ">= 0",
+                   "ElsedOptions::validation_threshold_rad",
+                   "a value in (0, pi/2)",
+                   validation_threshold_rad);
+  LOWVIS_CHECK_ARG(validation_endpoint_skip >= 0,
+                   "ElsedOptions::validation_endpoint_skip",
+                   ">= 0",
                    validation_endpoint_skip);
   LOWVIS_CHECK_ARG(endpoint_extension_px >= 0 && endpoint_extension_px <= 64,
-                   "ElsedOptions::endpoint_extension_px", "a value in [0, 64]", endpoint_extension_px);
+                   "ElsedOptions::endpoint_extension_px",
+                   "a value in [0, 64]",
+                   endpoint_extension_px);
 }
 
 ElsedOptions ElsedNoJumpsOptions() {
@@ -142,8 +167,8 @@ struct LineFit {
 // The segment being grown while drawing.
 struct Grower {
   bool has_line = false;
-  bool on_front = false;          // pixels now extend the segment's start
-  size_t start_offset = 0;        // chain pixels before the segment's first inlier
+  bool on_front = false;    // pixels now extend the segment's start
+  size_t start_offset = 0;  // chain pixels before the segment's first inlier
   LineFit fit;
   double cx = 0, cy = 0, nx = 0, ny = 1;
   std::vector<Px> window;  // chain pixels before the line exists
@@ -162,16 +187,16 @@ struct Grower {
     front.clear();
     outliers.clear();
   }
-  size_t Inliers() const { return back.size() + front.size(); }
-  const Px& End() const {
+  [[nodiscard]] size_t Inliers() const { return back.size() + front.size(); }
+  [[nodiscard]] const Px& End() const {
     if (on_front) return front.empty() ? back.front() : front.back();
     return back.back();
   }
-  double Distance(int x, int y) const { return nx * (x - cx) + ny * (y - cy); }
+  [[nodiscard]] double Distance(int x, int y) const { return nx * (x - cx) + ny * (y - cy); }
   // True if p lies more than 1 px behind the current end along the line: the
   // walk turned back along a thick (e.g. 45 degree) edge. Such pixels are
   // outliers, so a segment never folds back over itself.
-  bool GoesBack(const Px& p) const {
+  [[nodiscard]] bool GoesBack(const Px& p) const {
     const Px& e = End();
     const double ux = -ny, uy = nx;
     const double te = ux * (e.x - cx) + uy * (e.y - cy);
@@ -201,6 +226,7 @@ struct ElsedDetector::Impl {
   std::vector<uint8_t> marks;
   std::vector<int32_t> anchors;
   std::vector<uint8_t> anchor_flags;
+  internal::AnchorSortBuffers anchor_sort;
   std::vector<Px> stack;
   std::vector<Px> probe;
   std::vector<Px> seed;
@@ -208,17 +234,19 @@ struct ElsedDetector::Impl {
   Segments* out = nullptr;
   int w = 0, h = 0;
 
-  int Index(int x, int y) const { return y * w + x; }
+  [[nodiscard]] int Index(int x, int y) const { return y * w + x; }
 
   // Moves (x, y, dir) to the next edge pixel (Edge Drawing's walk).
   bool Step(int* x, int* y, Dir* dir, StopReason* reason) const {
     const int16_t* g = grad.g.data();
     const int i = Index(*x, *y);
-    const bool vertical_edge = std::abs(grad.dx[i]) >= std::abs(grad.dy[i]);
+    const bool vertical_edge = internal::IsVerticalEdge(grad.dx[i], grad.dy[i]);
     Dir d = *dir;
     // When the edge orientation turns, take the side whose three pixels ahead
     // hold the strongest undrawn one, so a thick diagonal ridge is not walked
-    // back into the chain just drawn (ties: down / right).
+    // back into the chain just drawn. Ties turn clockwise (right -> down,
+    // down -> left, left -> up, up -> right), a rule that commutes with
+    // 90-degree rotations.
     auto best_free = [&](int j0, int step) {
       int best = -1;
       for (int k = -1; k <= 1; ++k) {
@@ -228,9 +256,11 @@ struct ElsedDetector::Impl {
       return best;
     };
     if (vertical_edge && (d == kRight || d == kLeft)) {
-      d = best_free(i + w, 1) >= best_free(i - w, 1) ? kDown : kUp;
+      const int down = best_free(i + w, 1), up = best_free(i - w, 1);
+      d = down > up ? kDown : up > down ? kUp : (d == kRight ? kDown : kUp);
     } else if (!vertical_edge && (d == kUp || d == kDown)) {
-      d = best_free(i + 1, w) >= best_free(i - 1, w) ? kRight : kLeft;
+      const int right = best_free(i + 1, w), left = best_free(i - 1, w);
+      d = right > left ? kRight : left > right ? kLeft : (d == kDown ? kLeft : kRight);
     }
     int sx = *x, sy = *y;  // straight ahead
     int ax, ay, bx, by;    // the two diagonals ahead
@@ -360,7 +390,7 @@ struct ElsedDetector::Impl {
   // Structure-tensor test of a jump region: the probe pixels and their
   // neighbours across the line must have one dominant gradient direction close
   // to the segment normal.
-  bool JunctionValid(const Grower& gr, bool mostly_horizontal) const {
+  [[nodiscard]] bool JunctionValid(const Grower& gr, bool mostly_horizontal) const {
     double sxx = 0, sxy = 0, syy = 0;
     for (const Px& p : probe) {
       for (int o = -1; o <= 1; ++o) {
@@ -402,23 +432,32 @@ struct ElsedDetector::Impl {
       ux = -ux;
       uy = -uy;
     }
-    const bool mostly_horizontal = std::abs(ux) >= std::abs(uy);
+    // Exact diagonals: the rotation-equivariant rule of IsVerticalEdge.
+    const bool mostly_horizontal =
+        std::abs(ux) > std::abs(uy) || (std::abs(ux) == std::abs(uy) && ux * uy > 0);
     const Dir jump_dir = mostly_horizontal ? (ux > 0 ? kRight : kLeft) : (uy > 0 ? kDown : kUp);
     const size_t inliers = gr.Inliers();
     for (const int jump : opt.jump_lengths) {
       if (inliers <= static_cast<size_t>(jump)) continue;
       const double tx = px + jump * ux, ty = py + jump * uy;
       const int bx = static_cast<int>(std::floor(tx)), by = static_cast<int>(std::floor(ty));
+      // The strongest pixel of the 2x2 block; ties go to the pixel nearest to
+      // the line, then nearest to the target point (rotation-invariant).
       int lx = -1, ly = -1, best = 0;
+      double best_line = 0, best_target = 0;
       for (int oy = 0; oy <= 1; ++oy) {
         for (int ox = 0; ox <= 1; ++ox) {
           const int qx = std::clamp(bx + ox, 1, w - 2), qy = std::clamp(by + oy, 1, h - 2);
           const int v = grad.g[Index(qx, qy)];
-          if (v > best) {
-            best = v;
-            lx = qx;
-            ly = qy;
-          }
+          if (v == 0 || v < best) continue;
+          const double dl = std::abs(gr.Distance(qx, qy));
+          const double dt = (qx - tx) * (qx - tx) + (qy - ty) * (qy - ty);
+          if (v == best && (dl > best_line || (dl == best_line && dt >= best_target))) continue;
+          best = v;
+          lx = qx;
+          ly = qy;
+          best_line = dl;
+          best_target = dt;
         }
       }
       if (best == 0 || marks[Index(lx, ly)] != kFree) continue;
@@ -432,8 +471,7 @@ struct ElsedDetector::Impl {
       bool ok = true;
       while (probe.size() < static_cast<size_t>(jump)) {
         StopReason reason;
-        if (!Step(&cx, &cy, &cd, &reason) ||
-            std::abs(gr.Distance(cx, cy)) >= opt.pixel_to_segment_distance) {
+        if (!Step(&cx, &cy, &cd, &reason) || std::abs(gr.Distance(cx, cy)) >= opt.pixel_to_segment_distance) {
           ok = false;
           break;
         }
@@ -446,7 +484,7 @@ struct ElsedDetector::Impl {
         continue;
       }
       // Accept: the free inlier pixels on the jump path, then the probe.
-      AddJumpPath(gr, end.x, end.y, lx, ly);
+      AddJumpPath(gr, end.x, end.y, lx, ly, jump_dir);
       for (const Px& p : probe) AddInlier(gr, p);
       gr.outliers.clear();
       *x = probe.back().x;
@@ -457,27 +495,39 @@ struct ElsedDetector::Impl {
     return false;
   }
 
-  // Bresenham from (x0, y0) to (x1, y1), both excluded.
-  void AddJumpPath(Grower& gr, int x0, int y0, int x1, int y1) {
-    const int dx = std::abs(x1 - x0), sx = x0 < x1 ? 1 : -1;
-    const int dy = -std::abs(y1 - y0), sy = y0 < y1 ? 1 : -1;
-    int err = dx + dy;
-    int x = x0, y = y0;
-    for (;;) {
-      const int e2 = 2 * err;
-      if (e2 >= dy) {
-        err += dy;
-        x += sx;
+  // The pixels of the digital line from (x0, y0) to (x1, y1), both excluded:
+  // one per step along the major axis, rounding the minor coordinate. Unlike
+  // Bresenham's error-term ties, this commutes with 90-degree rotations: an
+  // exact half-way minor coordinate yields both pixels.
+  void AddJumpPath(Grower& gr, int x0, int y0, int x1, int y1, Dir dir) {
+    const int dx = x1 - x0, dy = y1 - y0;
+    const bool x_major = std::abs(dx) >= std::abs(dy);
+    const int n = x_major ? std::abs(dx) : std::abs(dy);
+    const int minor = x_major ? dy : dx;
+    auto accept = [&](int x, int y) {
+      return marks[Index(x, y)] == kFree && std::abs(gr.Distance(x, y)) < opt.pixel_to_segment_distance;
+    };
+    for (int k = 1; k < n; ++k) {
+      const int major = x_major ? (dx > 0 ? x0 + k : x0 - k) : (dy > 0 ? y0 + k : y0 - k);
+      // minor offset = k * minor / n, as floor quotient q and remainder r in [0, n).
+      const int num = k * minor;
+      int q = num / n, r = num % n;
+      if (r < 0) {
+        q -= 1;
+        r += n;
       }
-      if (e2 <= dx) {
-        err += dx;
-        y += sy;
+      const int base = x_major ? y0 : x0;
+      const int m0 = base + q + (2 * r > n ? 1 : 0);
+      const int px0 = x_major ? major : m0, py0 = x_major ? m0 : major;
+      if (2 * r != n) {
+        if (accept(px0, py0)) AddInlier(gr, {px0, py0, dir});
+        continue;
       }
-      if (x == x1 && y == y1) return;
-      if (marks[Index(x, y)] == kFree &&
-          std::abs(gr.Distance(x, y)) < opt.pixel_to_segment_distance) {
-        AddInlier(gr, {x, y, kRight});
-      }
+      // Exactly half-way: both neighbours, tested against the same line.
+      const int px1 = x_major ? major : m0 + 1, py1 = x_major ? m0 + 1 : major;
+      const bool a0 = accept(px0, py0), a1 = accept(px1, py1);
+      if (a0) AddInlier(gr, {px0, py0, dir});
+      if (a1) AddInlier(gr, {px1, py1, dir});
     }
   }
 
@@ -554,7 +604,7 @@ struct ElsedDetector::Impl {
   }
 
   // |gradient . normal| at (x, y), bilinearly interpolated; 0 outside the image.
-  double NormalGradient(double x, double y, double nx, double ny) const {
+  [[nodiscard]] double NormalGradient(double x, double y, double nx, double ny) const {
     if (!(x >= 0 && y >= 0 && x <= w - 1 && y <= h - 1)) return 0;
     double gx, gy;
     GradientAt(x, y, &gx, &gy);
@@ -592,7 +642,7 @@ struct ElsedDetector::Impl {
   }
 
   // Mean |gradient . normal| over the segment's inlier pixels.
-  double MeanNormalGradient(const Grower& gr) const {
+  [[nodiscard]] double MeanNormalGradient(const Grower& gr) const {
     double sum = 0;
     for (const Px& p : gr.back) sum += NormalGradient(p.x, p.y, gr.nx, gr.ny);
     for (const Px& p : gr.front) sum += NormalGradient(p.x, p.y, gr.nx, gr.ny);
@@ -660,8 +710,10 @@ struct ElsedDetector::Impl {
 
   void DrawFromAnchor(int32_t a) {
     const int ax = a % w, ay = a / w;
-    const bool vertical_edge = std::abs(grad.dx[a]) >= std::abs(grad.dy[a]);
-    const Dir d1 = vertical_edge ? kDown : kRight;
+    // The first direction follows the tangent (-dy, dx) (gradient turned by
+    // 90 degrees) along the edge's axis, a choice that rotates with the image.
+    const bool vertical_edge = internal::IsVerticalEdge(grad.dx[a], grad.dy[a]);
+    const Dir d1 = vertical_edge ? (grad.dx[a] > 0 ? kDown : kUp) : (grad.dy[a] > 0 ? kLeft : kRight);
     Grower& gr = grower;
     marks[a] = kEdge;
     gr.Reset(ax, ay);
@@ -669,9 +721,8 @@ struct ElsedDetector::Impl {
     Walk(gr, ax, ay, d1);
     // The segment is continued through the anchor when it starts near it and
     // the anchor lies on its line.
-    const bool spans_anchor =
-        gr.has_line && gr.start_offset < static_cast<size_t>(opt.min_line_length) &&
-        std::abs(gr.Distance(ax, ay)) < opt.pixel_to_segment_distance;
+    const bool spans_anchor = gr.has_line && gr.start_offset < static_cast<size_t>(opt.min_line_length) &&
+                              std::abs(gr.Distance(ax, ay)) < opt.pixel_to_segment_distance;
     if (spans_anchor) {
       gr.on_front = true;
       Walk(gr, ax, ay, Opposite(d1));
@@ -706,14 +757,21 @@ struct ElsedDetector::Impl {
     if (w < 3 || h < 3) return;
     const cv::Mat* src = &gray;
     if (opt.gaussian_ksize > 2) {
-      cv::GaussianBlur(gray, blurred, cv::Size(opt.gaussian_ksize, opt.gaussian_ksize),
-                       opt.gaussian_sigma, opt.gaussian_sigma, cv::BORDER_REPLICATE | cv::BORDER_ISOLATED);
+      cv::GaussianBlur(gray,
+                       blurred,
+                       cv::Size(opt.gaussian_ksize, opt.gaussian_ksize),
+                       opt.gaussian_sigma,
+                       opt.gaussian_sigma,
+                       cv::BORDER_REPLICATE | cv::BORDER_ISOLATED);
       src = &blurred;
     }
     internal::ComputeGradients(*src, opt.gradient_threshold, &grad);
     marks.assign(static_cast<size_t>(w) * static_cast<size_t>(h), kFree);
     anchors.clear();
     internal::FindAnchors(grad, opt.anchor_threshold, opt.scan_interval, &anchor_flags, &anchors);
+    // Strongest anchors first (as in Edge Drawing), with a rotation-invariant
+    // key, so that which anchor starts a chain does not depend on scan order.
+    internal::SortAnchors(grad, &anchor_sort, &anchors);
     out = segments;
     stack.clear();
     for (const int32_t a : anchors) {

@@ -1,11 +1,11 @@
 #include "lowvis/lines/elsed.h"
 
-#include <cmath>
-#include <thread>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <thread>
 
 #include "lowvis/core/rng.h"
 #include "lowvis/eval/synthetic.h"
@@ -23,7 +23,8 @@ RectangleScene MakeRectangle(double degrees, double noise_sigma, uint64_t seed, 
   RectangleScene scene;
   const double th = degrees * M_PI / 180.0, c = std::cos(th), s = std::sin(th);
   const double hw = 90, hh = 55, cx = size.width / 2.0 + 0.3, cy = size.height / 2.0 + 0.1;
-  for (const cv::Point2d& p : {cv::Point2d(-hw, -hh), cv::Point2d(hw, -hh), cv::Point2d(hw, hh), cv::Point2d(-hw, hh)}) {
+  for (const cv::Point2d& p :
+       {cv::Point2d(-hw, -hh), cv::Point2d(hw, -hh), cv::Point2d(hw, hh), cv::Point2d(-hw, hh)}) {
     scene.corners.emplace_back(cx + c * p.x - s * p.y, cy + s * p.x + c * p.y);
   }
   scene.image = RenderPolygon(size, scene.corners, 60, 190);
@@ -61,29 +62,102 @@ TEST_P(ElsedVariants, RecoversRectangleEndpointsWithinOnePixelAtManyAngles) {
   }
 }
 
-// The same segments come out of an image rotated by 90 degrees. Exact ties
-// between neighbouring gradients are broken towards down/right, which is not
-// rotation-symmetric, so an endpoint may differ by up to one pixel.
-TEST_P(ElsedVariants, SameSegmentsForImagesRotatedBy90Degrees) {
+// Maps a point of an image of `size` to its image under cv::rotate(code).
+cv::Point2d RotatePoint(cv::Point2d p, cv::Size size, int code) {
+  const double w1 = size.width - 1, h1 = size.height - 1;
+  if (code == cv::ROTATE_90_CLOCKWISE) return {h1 - p.y, p.x};
+  if (code == cv::ROTATE_180) return {w1 - p.x, h1 - p.y};
+  return {p.y, w1 - p.x};  // ROTATE_90_COUNTERCLOCKWISE
+}
+
+// Identical segments (same count, endpoints within float rounding, same
+// scores) come out of the image rotated by 90, 180 and 270 degrees: every tie
+// rule of the detector commutes with these rotations. Odd sizes keep the
+// anchor scan grid (every 2nd pixel from 1) invariant.
+TEST_P(ElsedVariants, IdenticalSegmentsForImagesRotatedBy90Degrees) {
   auto detector = CreateElsed(Options());
-  for (int degrees : {0, 10, 33, 45, 71}) {
-    // Odd sizes keep the anchor grid (every 2nd pixel from 1) invariant.
-    const RectangleScene scene = MakeRectangle(degrees, 2.0, 11, {321, 241});
-    cv::Mat rotated;
-    cv::rotate(scene.image, rotated, cv::ROTATE_90_CLOCKWISE);  // (x, y) -> (H-1-y, x)
-    const Segments a = detector->Detect(scene.image);
-    const Segments b = detector->Detect(rotated);
-    ASSERT_EQ(a.size(), b.size()) << "angle " << degrees;
-    const double h1 = scene.image.rows - 1;
-    for (const Segment& s : a) {
-      const cv::Point2d p0(h1 - s.y0, s.x0), p1(h1 - s.y1, s.x1);
-      EXPECT_LT(BestEndpointError(b, p0, p1), 1.0) << "angle " << degrees;
+  int compared = 0;
+  for (int degrees : {0, 10, 33, 45, 71, 90, 137}) {
+    for (double noise : {0.0, 2.0}) {
+      const RectangleScene scene =
+          MakeRectangle(degrees, noise, 11 + static_cast<uint64_t>(degrees), {321, 241});
+      const Segments a = detector->Detect(scene.image);
+      ASSERT_FALSE(a.empty());
+      for (int code : {cv::ROTATE_90_CLOCKWISE, cv::ROTATE_180, cv::ROTATE_90_COUNTERCLOCKWISE}) {
+        cv::Mat rotated;
+        cv::rotate(scene.image, rotated, code);
+        const Segments b = detector->Detect(rotated);
+        ASSERT_EQ(a.size(), b.size()) << "angle " << degrees << " noise " << noise << " rotation " << code;
+        std::vector<bool> used(b.size(), false);
+        for (const Segment& s : a) {
+          const cv::Point2d p0 = RotatePoint({s.x0, s.y0}, scene.image.size(), code);
+          const cv::Point2d p1 = RotatePoint({s.x1, s.y1}, scene.image.size(), code);
+          int match = -1;
+          for (size_t j = 0; j < b.size(); ++j) {
+            if (used[j] || b[j].score != s.score) continue;
+            if (BestEndpointError({b[j]}, p0, p1) < 1e-3) {
+              match = static_cast<int>(j);
+              break;
+            }
+          }
+          EXPECT_GE(match, 0) << "angle " << degrees << " noise " << noise << " rotation " << code
+                              << ": no identical segment for " << s.x0 << "," << s.y0 << " " << s.x1 << ","
+                              << s.y1 << " (nearest " << BestEndpointError(b, p0, p1) << " px)";
+          if (match >= 0) used[static_cast<size_t>(match)] = true;
+          ++compared;
+        }
+      }
+    }
+  }
+  EXPECT_GT(compared, 100);
+}
+
+// A step edge whose gradient ridge lies exactly on a row or column is found
+// whatever the parity of that row or column (the reference scans only odd
+// rows and columns for anchors and misses ridges on even ones).
+TEST_P(ElsedVariants, FindsAxisAlignedEdgesOnEvenAndOddRowsAndColumns) {
+  auto detector = CreateElsed(Options());
+  for (int parity = 0; parity < 2; ++parity) {
+    for (double noise : {0.0, 2.0}) {
+      // Edges along x = x0, x1 and y = y0, y1 half-cover those columns and rows,
+      // so the ridge lies exactly on them.
+      const int x0 = 60 + parity, y0 = 50 + parity, x1 = 240 + parity, y1 = 170 + parity;
+      cv::Mat image = RenderRectangles({321, 241}, {cv::Rect2d(x0, y0, x1 - x0, y1 - y0)}, 60, 190);
+      Rng rng(3 + static_cast<uint64_t>(parity));
+      AddGaussianNoise(&image, noise, rng);
+      const Segments segments = detector->Detect(image);
+      EXPECT_EQ(segments.size(), 4u) << "parity " << parity << " noise " << noise;
+      const cv::Point2d c[4] = {{double(x0), double(y0)},
+                                {double(x1), double(y0)},
+                                {double(x1), double(y1)},
+                                {double(x0), double(y1)}};
+      for (int k = 0; k < 4; ++k) {
+        EXPECT_LT(BestEndpointError(segments, c[k], c[(k + 1) % 4]), 1.0)
+            << "parity " << parity << " noise " << noise << " side " << k;
+      }
+      // A single long step edge along an even or odd row, and column.
+      for (int vertical = 0; vertical < 2; ++vertical) {
+        const int e = 100 + parity;
+        cv::Mat step = vertical ? RenderRectangles({321, 241}, {cv::Rect2d(e, -10, 400, 300)}, 60, 190)
+                                : RenderRectangles({321, 241}, {cv::Rect2d(-10, e, 400, 300)}, 60, 190);
+        AddGaussianNoise(&step, noise, rng);
+        const Segments s = detector->Detect(step);
+        ASSERT_FALSE(s.empty()) << "parity " << parity << " vertical " << vertical;
+        // The edge runs from image border to image border (x = -0.5 to 320.5).
+        const cv::Point2d a = vertical ? cv::Point2d(e, -0.5) : cv::Point2d(-0.5, e);
+        const cv::Point2d b = vertical ? cv::Point2d(e, 240.5) : cv::Point2d(320.5, e);
+        EXPECT_LT(BestEndpointError(s, a, b), 1.0) << "parity " << parity << " vertical " << vertical;
+      }
     }
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Elsed, ElsedVariants, ::testing::Values(true, false),
-                         [](const ::testing::TestParamInfo<bool>& p) { return p.param ? "WithJumps" : "NoJumps"; });
+INSTANTIATE_TEST_SUITE_P(Elsed,
+                         ElsedVariants,
+                         ::testing::Values(true, false),
+                         [](const ::testing::TestParamInfo<bool>& p) {
+                           return p.param ? "WithJumps" : "NoJumps";
+                         });
 
 TEST(Elsed, JumpsBridgeAnOccludedEdgeThatNoJumpsSplits) {
   // A long horizontal step edge interrupted by a 4 px wide vertical bar.
@@ -105,8 +179,12 @@ TEST(Elsed, JumpsBridgeAnOccludedEdgeThatNoJumpsSplits) {
 
 TEST(Elsed, EmptyAndTinyImagesGiveNoSegments) {
   auto detector = CreateElsed();
-  for (const cv::Size size : {cv::Size(0, 0), cv::Size(1, 1), cv::Size(2, 2), cv::Size(1, 10000),
-                              cv::Size(10000, 1), cv::Size(3, 3)}) {
+  for (const cv::Size size : {cv::Size(0, 0),
+                              cv::Size(1, 1),
+                              cv::Size(2, 2),
+                              cv::Size(1, 10000),
+                              cv::Size(10000, 1),
+                              cv::Size(3, 3)}) {
     cv::Mat image(size, CV_8UC1, cv::Scalar(0));
     if (!image.empty()) cv::randu(image, 0, 255);
     EXPECT_TRUE(detector->Detect(image).empty()) << size;
@@ -198,8 +276,12 @@ TEST(Elsed, IsDeterministicAndReentrantAcrossThreads) {
   cv::Mat image(480, 640, CV_8UC1, cv::Scalar(0));
   cv::RNG rng(7);
   for (int i = 0; i < 60; ++i) {
-    cv::line(image, {rng.uniform(0, 640), rng.uniform(0, 480)}, {rng.uniform(0, 640), rng.uniform(0, 480)},
-             cv::Scalar(rng.uniform(60, 255)), rng.uniform(1, 5), cv::LINE_AA);
+    cv::line(image,
+             {rng.uniform(0, 640), rng.uniform(0, 480)},
+             {rng.uniform(0, 640), rng.uniform(0, 480)},
+             cv::Scalar(rng.uniform(60, 255)),
+             rng.uniform(1, 5),
+             cv::LINE_AA);
   }
   cv::GaussianBlur(image, image, {3, 3}, 0.8);
   const Segments reference = CreateElsed()->Detect(image);
@@ -244,7 +326,8 @@ TEST(Elsed, SegmentsAreSortedByScoreAndScoresCountValidatedPixels) {
   }
   ElsedOptions no_validation;
   no_validation.validate = false;
-  for (const Segment& q : CreateElsed(no_validation)->Detect(scene.image)) EXPECT_FLOAT_EQ(q.score, q.Length());
+  for (const Segment& q : CreateElsed(no_validation)->Detect(scene.image))
+    EXPECT_FLOAT_EQ(q.score, q.Length());
 }
 
 TEST(ElsedOptions, DefaultsArePublishedOnesAndBadValuesAreNamed) {
@@ -293,4 +376,3 @@ TEST(ElsedOptions, DefaultsArePublishedOnesAndBadValuesAreNamed) {
 
 }  // namespace
 }  // namespace lowvis
-

@@ -2,9 +2,8 @@
 #pragma once
 
 #include <memory>
-#include <string>
-
 #include <opencv2/core.hpp>
+#include <string>
 
 #include "lowvis/lines/segment.h"
 
@@ -20,7 +19,7 @@ class LineDetector {
   virtual ~LineDetector() = default;
 
   // Short name, as accepted by the CLI ("elsed", "lsd", ...).
-  virtual std::string Name() const = 0;
+  [[nodiscard]] virtual std::string Name() const = 0;
 
   // Detects segments in `image` (CV_8UC1, or CV_8UC3 BGR / CV_8UC4 BGRA which
   // are converted to gray) and writes them to `segments` (cleared first).

@@ -14,7 +14,7 @@ struct Segment {
   float score = 0;
 
   // Euclidean length in pixels.
-  float Length() const { return std::hypot(x1 - x0, y1 - y0); }
+  [[nodiscard]] float Length() const { return std::hypot(x1 - x0, y1 - y0); }
 };
 
 using Segments = std::vector<Segment>;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <cstring>
 
 namespace lowvis::internal {
 
@@ -30,8 +31,8 @@ inline void GradientRow(const uint8_t* __restrict r0,
   auto border = [&](int x) {
     const int gx = (at(r0, x + 1) - at(r0, x - 1)) + 2 * (at(r1, x + 1) - at(r1, x - 1)) +
                    (at(r2, x + 1) - at(r2, x - 1));
-    const int gy = (at(r2, x - 1) + 2 * at(r2, x) + at(r2, x + 1)) -
-                   (at(r0, x - 1) + 2 * at(r0, x) + at(r0, x + 1));
+    const int gy =
+        (at(r2, x - 1) + 2 * at(r2, x) + at(r2, x + 1)) - (at(r0, x - 1) + 2 * at(r0, x) + at(r0, x + 1));
     const int m = std::abs(gx) + std::abs(gy);
     dx[x] = static_cast<int16_t>(gx);
     dy[x] = static_cast<int16_t>(gy);
@@ -39,7 +40,7 @@ inline void GradientRow(const uint8_t* __restrict r0,
   };
   border(0);
   if (w == 1) return;
-  // Interior: written for the auto-vectoriser (int16 lanes); rows never alias.
+    // Interior: written for the auto-vectoriser (int16 lanes); rows never alias.
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC ivdep
 #endif
@@ -47,11 +48,11 @@ inline void GradientRow(const uint8_t* __restrict r0,
     const int16_t a0 = r0[x - 1], b0 = r0[x], c0 = r0[x + 1];
     const int16_t a1 = r1[x - 1], c1 = r1[x + 1];
     const int16_t a2 = r2[x - 1], b2 = r2[x], c2 = r2[x + 1];
-    const int16_t gx = static_cast<int16_t>((c0 - a0) + 2 * (c1 - a1) + (c2 - a2));
-    const int16_t gy = static_cast<int16_t>((a2 + 2 * b2 + c2) - (a0 + 2 * b0 + c0));
+    const auto gx = static_cast<int16_t>((c0 - a0) + 2 * (c1 - a1) + (c2 - a2));
+    const auto gy = static_cast<int16_t>((a2 + 2 * b2 + c2) - (a0 + 2 * b0 + c0));
     const int16_t ax = gx < 0 ? static_cast<int16_t>(-gx) : gx;
     const int16_t ay = gy < 0 ? static_cast<int16_t>(-gy) : gy;
-    const int16_t m = static_cast<int16_t>(ax + ay);
+    const auto m = static_cast<int16_t>(ax + ay);
     dx[x] = gx;
     dy[x] = gy;
     g[x] = m >= threshold ? m : static_cast<int16_t>(0);
@@ -67,14 +68,24 @@ void ComputeGradients(const cv::Mat& gray, int gradient_threshold, GradientPlane
   planes->Resize(w, h);
   const auto threshold = static_cast<int16_t>(std::clamp(gradient_threshold, 0, 32767));
   for (int y = 0; y < h; ++y) {
-    const uint8_t* r0 = gray.ptr<uint8_t>(std::max(y - 1, 0));
-    const uint8_t* r1 = gray.ptr<uint8_t>(y);
-    const uint8_t* r2 = gray.ptr<uint8_t>(std::min(y + 1, h - 1));
+    const auto* r0 = gray.ptr<uint8_t>(std::max(y - 1, 0));
+    const auto* r1 = gray.ptr<uint8_t>(y);
+    const auto* r2 = gray.ptr<uint8_t>(std::min(y + 1, h - 1));
     const size_t off = static_cast<size_t>(y) * static_cast<size_t>(w);
-    GradientRow(r0, r1, r2, w, threshold, planes->dx.data() + off, planes->dy.data() + off,
-                planes->g.data() + off);
+    GradientRow(
+        r0, r1, r2, w, threshold, planes->dx.data() + off, planes->dy.data() + off, planes->g.data() + off);
   }
 }
+
+namespace {
+
+// The smallest value >= lo congruent to phase modulo m.
+inline int FirstOnGrid(int lo, int phase, int m) {
+  const int r = ((lo - phase) % m + m) % m;
+  return r == 0 ? lo : lo + (m - r);
+}
+
+}  // namespace
 
 void FindAnchors(const GradientPlanes& planes,
                  int threshold,
@@ -85,24 +96,50 @@ void FindAnchors(const GradientPlanes& planes,
   const int h = planes.height;
   const size_t start = anchors->size();
   if (w < 3 || h < 3) return;
-  const int s = std::max(scan_interval, 1);
+  const int s = std::clamp(scan_interval, 1, 1024);
+  const int m = s * s;  // spacing along an edge
+  // Grid phases relative to the image centre, so the grid is symmetric under
+  // 90-degree rotations of an image with odd width and height.
+  const int px = ((w - 1) / 2) % m, py = ((h - 1) / 2) % m;
+  const int x_first = FirstOnGrid(1, px, m);
   const int16_t* g = planes.g.data();
   const int16_t* dx = planes.dx.data();
   const int16_t* dy = planes.dy.data();
-  // The test is evaluated for every pixel of a scanned row in a branch-free,
-  // vectorisable pass; the scan columns are then read from the row of flags.
   std::vector<uint8_t>& flags = *row_flags;
   flags.resize(static_cast<size_t>(w));
   uint8_t* f = flags.data();
   for (int th = std::max(threshold, 0);; th /= 2) {
     const auto t = static_cast<int16_t>(std::min(th, 32767));
-    for (int y = 1; y < h - 1; y += s) {
+    for (int y = 1; y < h - 1; ++y) {
       const int row = y * w;
       const int16_t* gc = g + row;
       const int16_t* gu = gc - w;
       const int16_t* gd = gc + w;
       const int16_t* ddx = dx + row;
       const int16_t* ddy = dy + row;
+      if ((y - py) % m != 0) {
+        // Off the grid rows only horizontal-edge anchors at the grid columns
+        // count: a reduced branch-free pass over the row (vectorised; cheaper
+        // than a strided, branchy test at the grid columns).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC ivdep
+#endif
+        for (int x = 1; x < w - 1; ++x) {
+          const int16_t v = gc[x];
+          const int16_t ex = ddx[x], ey = ddy[x];
+          const int16_t ax = ex < 0 ? static_cast<int16_t>(-ex) : ex;
+          const int16_t ay = ey < 0 ? static_cast<int16_t>(-ey) : ey;
+          const bool vertical_edge = (ax > ay) | ((ax == ay) & ((ex ^ ey) >= 0));
+          const auto da = static_cast<int16_t>(v - gu[x]), db = static_cast<int16_t>(v - gd[x]);
+          f[x] = static_cast<uint8_t>((v > 0) & (da >= t) & (db >= t) & !vertical_edge);
+        }
+        for (int x = x_first; x < w - 1; x += m) {
+          if (f[x] == 1) anchors->push_back(row + x);
+        }
+        continue;
+      }
+      // Grid rows: the test for every pixel in a branch-free, vectorisable
+      // pass (flag 1: anchor of a horizontal edge, 2: of a vertical edge).
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC ivdep
 #endif
@@ -112,17 +149,124 @@ void FindAnchors(const GradientPlanes& planes,
         const int16_t ex = ddx[x], ey = ddy[x];
         const int16_t ax = ex < 0 ? static_cast<int16_t>(-ex) : ex;
         const int16_t ay = ey < 0 ? static_cast<int16_t>(-ey) : ey;
-        const bool vertical_edge = ax >= ay;
+        // IsVerticalEdge(), written branch-free.
+        const bool vertical_edge = (ax > ay) | ((ax == ay) & ((ex ^ ey) >= 0));
         const int16_t a = vertical_edge ? l : u;
         const int16_t b = vertical_edge ? r : d;
         const auto da = static_cast<int16_t>(v - a), db = static_cast<int16_t>(v - b);
-        f[x] = static_cast<uint8_t>((v > 0) & (da >= t) & (db >= t));
+        const auto is_anchor = static_cast<uint8_t>((v > 0) & (da >= t) & (db >= t));
+        f[x] = static_cast<uint8_t>(is_anchor + (is_anchor & static_cast<uint8_t>(vertical_edge)));
       }
-      for (int x = 1; x < w - 1; x += s) {
-        if (f[x]) anchors->push_back(row + x);
+      // Horizontal-edge anchors at the grid columns ...
+      for (int x = x_first; x < w - 1; x += m) {
+        if (f[x] == 1) anchors->push_back(row + x);
+      }
+      // ... and vertical-edge anchors at every column; the flags are mostly 0, so
+      // they are skipped 8 at a time.
+      int x = 1;
+      for (; x + 8 <= w - 1; x += 8) {
+        uint64_t word;
+        std::memcpy(&word, f + x, sizeof(word));
+        if ((word & 0x0202020202020202ull) == 0) continue;
+        for (int k = 0; k < 8; ++k) {
+          if (f[x + k] == 2) anchors->push_back(row + x + k);
+        }
+      }
+      for (; x < w - 1; ++x) {
+        if (f[x] == 2) anchors->push_back(row + x);
       }
     }
     if (anchors->size() > start || th == 0) break;
+  }
+}
+
+void SortAnchors(const GradientPlanes& planes, AnchorSortBuffers* buffers, std::vector<int32_t>* anchors) {
+  const size_t n = anchors->size();
+  if (n < 2) return;
+  const int w = planes.width;
+  const int h = planes.height;
+  const int16_t* g = planes.g.data();
+  const int16_t* gx = planes.dx.data();
+  const int16_t* gy = planes.dy.data();
+  // Key, most significant first (all invariant under 90-degree rotations):
+  // g (11 bits), the sum of g over the 4 neighbours (13), and the sum over
+  // the 4 diagonal neighbours divided by 32 (8); sorted descending. Each
+  // element is key << 32 | anchor, so one array is sorted.
+  constexpr int kBits = 11;
+  constexpr int kPasses = 3;  // 33 bits >= 32
+  constexpr uint64_t kMask = (uint64_t{1} << kBits) - 1;
+  std::vector<uint64_t>& items = buffers->keys;
+  std::vector<uint64_t>& items_tmp = buffers->keys_tmp;
+  std::vector<int32_t>& tmp = buffers->anchors_tmp;
+  std::vector<uint32_t>& count = buffers->count;
+  items.resize(n);
+  items_tmp.resize(n);
+  tmp.resize(n);
+  count.assign(static_cast<size_t>(kPasses) << kBits, 0u);
+  int32_t* a = anchors->data();
+  for (size_t i = 0; i < n; ++i) {
+    const int32_t p = a[i];
+    const auto g0 = static_cast<uint32_t>(std::clamp<int>(g[p], 0, 2047));
+    const auto s4 =
+        static_cast<uint32_t>(std::clamp<int>(g[p - 1] + g[p + 1] + g[p - w] + g[p + w], 0, 8191));
+    const auto d4 = static_cast<uint32_t>(
+        std::clamp<int>(g[p - w - 1] + g[p - w + 1] + g[p + w - 1] + g[p + w + 1], 0, 8191) >> 5);
+    const uint32_t key = ~((g0 << 21) | (s4 << 8) | d4);
+    items[i] = (static_cast<uint64_t>(key) << 32) | static_cast<uint32_t>(p);
+    for (int pass = 0; pass < kPasses; ++pass) {
+      ++count[(static_cast<size_t>(pass) << kBits) + ((key >> (pass * kBits)) & kMask)];
+    }
+  }
+  // Stable LSD radix sort on the key, so anchors with equal keys keep their
+  // scan order.
+  uint64_t* in = items.data();
+  uint64_t* out = items_tmp.data();
+  for (int pass = 0; pass < kPasses; ++pass) {
+    uint32_t* c = count.data() + (static_cast<size_t>(pass) << kBits);
+    const int shift = 32 + pass * kBits;
+    uint32_t sum = 0;
+    for (size_t b = 0; b <= kMask; ++b) {
+      const uint32_t v = c[b];
+      c[b] = sum;
+      sum += v;
+    }
+    for (size_t i = 0; i < n; ++i) out[c[(in[i] >> shift) & kMask]++] = in[i];
+    std::swap(in, out);
+  }
+  for (size_t i = 0; i < n; ++i) a[i] = static_cast<int32_t>(static_cast<uint32_t>(in[i]));
+  // Anchors that are still tied (equal neighbourhoods: on clean synthetic
+  // edges, or by chance) are ordered by descending dx^2+dy^2, then by
+  // ascending distance to the image centre, which rotations by 90 degrees
+  // about the centre (cv::rotate) keep. What is tied even then (in practice
+  // only in images symmetric under the rotation) keeps the scan order.
+  auto centre_key = [&](int32_t p) {
+    const int64_t cx = 2 * static_cast<int64_t>(p % w) - (w - 1);
+    const int64_t cy = 2 * static_cast<int64_t>(p / w) - (h - 1);
+    return static_cast<uint64_t>(cx * cx + cy * cy);
+  };
+  const uint64_t* sorted = in;
+  std::vector<AnchorSortBuffers::Fine>& fine = buffers->fine;
+  for (size_t i = 0; i < n;) {
+    size_t j = i + 1;
+    while (j < n && (sorted[j] >> 32) == (sorted[i] >> 32)) ++j;
+    if (j - i > 1) {
+      fine.clear();
+      for (size_t k = i; k < j; ++k) {
+        const int32_t p = a[k];
+        const auto l2 = static_cast<uint32_t>(gx[p] * gx[p] + gy[p] * gy[p]);
+        fine.push_back({centre_key(p), l2, static_cast<uint32_t>(k - i)});
+      }
+      std::sort(
+          fine.begin(), fine.end(), [](const AnchorSortBuffers::Fine& l, const AnchorSortBuffers::Fine& r) {
+            if (l.l2 != r.l2) return l.l2 > r.l2;
+            if (l.centre != r.centre) return l.centre < r.centre;
+            return l.pos < r.pos;
+          });
+      for (size_t k = i; k < j; ++k) tmp[k] = a[i + fine[k - i].pos];
+      std::copy(
+          tmp.begin() + static_cast<std::ptrdiff_t>(i), tmp.begin() + static_cast<std::ptrdiff_t>(j), a + i);
+    }
+    i = j;
   }
 }
 

@@ -2,9 +2,8 @@
 #pragma once
 
 #include <cstdint>
-#include <vector>
-
 #include <opencv2/core.hpp>
+#include <vector>
 
 namespace lowvis::internal {
 
@@ -24,16 +23,51 @@ struct GradientPlanes {
 // with at least one pixel. Fused single pass over the rows.
 void ComputeGradients(const cv::Mat& gray, int gradient_threshold, GradientPlanes* planes);
 
-// Appends to `anchors` the linear indices (y*width+x) of the anchor pixels,
-// scanning rows y = 1, 1+s, ... and columns x = 1, 1+s, ... (row-major). A
-// pixel with g > 0 whose edge runs vertically (|dx| >= |dy|) is an anchor if it
-// beats its left and right neighbours by `threshold`; otherwise its upper and
-// lower neighbours. If none is found the threshold is halved down to 0.
+// True if the edge at a pixel with Sobel derivatives (dx, dy) runs vertically
+// (it is followed up/down and its anchor test compares left/right): |dx| > |dy|,
+// or |dx| == |dy| with dx and dy of one sign. The tie rule keeps the label
+// equivariant under 90-degree rotations, which map (dx, dy) to (-dy, dx).
+inline bool IsVerticalEdge(int dx, int dy) {
+  const int ax = dx < 0 ? -dx : dx, ay = dy < 0 ? -dy : dy;
+  return (ax > ay) | ((ax == ay) & ((dx ^ dy) >= 0));
+}
+
+// Appends to `anchors` the linear indices (y*width+x) of the anchor pixels. A
+// pixel with g > 0 whose edge runs vertically (IsVerticalEdge) is an anchor if
+// it beats its left and right neighbours by `threshold`; otherwise its upper
+// and lower neighbours. With s = scan_interval and m = s*s, anchors of
+// horizontal edges are taken on every m-th column of every row, and anchors
+// of vertical edges on every m-th row of every column, the grid phase being
+// that of the image centre ((w-1)/2, (h-1)/2). So every edge is sampled every
+// m pixels along its length, whatever row or column its ridge lies on. The
+// reference scans the pixels on every s-th row and column: on average 1/s^2
+// of the ridge pixels too, but none at all of an axis-aligned ridge between
+// its rows or columns. If none is found the threshold is halved down to 0.
 // `row_flags` is a scratch buffer (resized to the width, reused across calls).
 void FindAnchors(const GradientPlanes& planes,
                  int threshold,
                  int scan_interval,
                  std::vector<uint8_t>* row_flags,
                  std::vector<int32_t>* anchors);
+
+// Scratch buffers of SortAnchors, reused across calls.
+struct AnchorSortBuffers {
+  struct Fine {
+    uint64_t centre;
+    uint32_t l2, pos;
+  };
+  std::vector<uint64_t> keys, keys_tmp;
+  std::vector<uint32_t> count;
+  std::vector<int32_t> anchors_tmp;
+  std::vector<Fine> fine;
+};
+
+// Sorts interior anchors (as FindAnchors gives them) by descending g, ties by
+// descending sums of g over the 4 neighbours, then over the 4 diagonal ones
+// (/32) (stable radix sort, O(n)), then by descending dx^2+dy^2 and by ascending
+// distance to the image centre; what is still tied keeps its input
+// order. Every key is invariant under 90-degree rotations of the image about
+// its centre, so the drawing order (which anchor starts a chain) is too.
+void SortAnchors(const GradientPlanes& planes, AnchorSortBuffers* buffers, std::vector<int32_t>* anchors);
 
 }  // namespace lowvis::internal
