@@ -118,6 +118,8 @@ inline cv::DMatch KeyToMatch(int query_idx, uint64_t key) {
 void KnnHamming(const cv::Mat& query, const cv::Mat& train, int k, int threads,
                 const KernelEntry& kernel, std::vector<std::vector<cv::DMatch>>* out) {
   const int nq = query.rows;
+  const int t = std::max(1, std::min(ResolveThreads(threads), (nq + 7) / 8));
+  match_internal::PoolPrewake(t);  // the helpers wake up while the train set is packed
   const int words = match_internal::WordsFor(train.cols);
   const AlignedWords packed = match_internal::PackRows(train, kernel.lanes, train.rows);
   PackedTrain pt;
@@ -126,7 +128,6 @@ void KnnHamming(const cv::Mat& query, const cv::Mat& train, int k, int threads,
   pt.words = words;
   pt.lanes = kernel.lanes;
   const int nq8 = (nq + 7) / 8 * 8;
-  const int t = std::max(1, std::min(ResolveThreads(threads), (nq + 7) / 8));
   const int chunk = ChunkRows(nq, t);
   const int chunks = (nq8 + chunk - 1) / chunk;
   const int keep = std::min(k, train.rows);

@@ -27,6 +27,26 @@ class Pool {
     for (std::thread& t : workers_) t.join();
   }
 
+  // Wakes the sleeping workers without a job, so that they spin (up to
+  // kSpin) for the job the caller is about to post: the condition-variable
+  // wake-up then overlaps the caller's preparation. No-op while a job runs.
+  void Prewake() {
+    std::unique_lock<std::mutex> busy(busy_, std::try_to_lock);
+    if (!busy.owns_lock()) return;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (workers_.empty()) return;
+      fn_ = nullptr;
+      participants_ = 0;  // nobody takes a ticket
+      tickets_ = 0;
+      pending_ = 0;
+      pending_atomic_.store(0, std::memory_order_release);
+      ++generation_;
+      posted_.store(generation_, std::memory_order_release);
+    }
+    wake_.notify_all();
+  }
+
   // False if another job is running (the caller should fall back).
   bool TryRun(int begin, int end, int threads, const std::function<void(int)>& fn) {
     std::unique_lock<std::mutex> busy(busy_, std::try_to_lock);
@@ -141,6 +161,10 @@ Pool& GetPool() {
 }
 
 }  // namespace
+
+void PoolPrewake(int threads) {
+  if (threads > 1) GetPool().Prewake();
+}
 
 void PoolParallelFor(int begin, int end, int threads, const std::function<void(int)>& fn) {
   if (end <= begin) return;

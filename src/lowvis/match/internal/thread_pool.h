@@ -15,4 +15,8 @@ namespace lowvis::match_internal {
 
 void PoolParallelFor(int begin, int end, int threads, const std::function<void(int)>& fn);
 
+// Call before preparing a job for PoolParallelFor with `threads`: wakes the
+// idle workers so that their wake-up overlaps the preparation.
+void PoolPrewake(int threads);
+
 }  // namespace lowvis::match_internal
