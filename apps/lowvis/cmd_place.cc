@@ -372,7 +372,7 @@ void AddPlaceCommand(CLI::App& app, Action* action) {
   place->require_subcommand(1);
   auto eval_args = std::make_shared<PlaceEvalArgs>();
   CLI::App* eval = place->add_subcommand(
-      "eval", "R@N, AUC-PR (both conventions), R@100P, encoding and matching time of global descriptors");
+      "eval", "R@N, AUC-PR (both conventions), R@100P, encoding and matching time of global descriptors, bags of words and the feature repository");
   eval->add_option("--dataset", eval_args->dataset, "Dataset directory")->required();
   eval->add_option("--layout", eval_args->layout, "vprbench (query/, ref/, ground_truth_new.csv) or samename")
       ->check(CLI::IsMember({"vprbench", "samename"}))
