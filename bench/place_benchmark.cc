@@ -21,6 +21,7 @@
 #include <opencv2/core/utility.hpp>
 
 #include "bench_image.h"
+#include "lowvis/core/file.h"
 #include "lowvis/core/rng.h"
 #include "lowvis/core/timer.h"
 #include "lowvis/eval/data.h"
@@ -126,7 +127,7 @@ const std::vector<cv::Mat>& RealDescriptors() {
     std::error_code ec;
     std::vector<std::string> files;
     for (const auto& e : fs::recursive_directory_iterator(york, ec)) {
-      if (e.path().extension() == ".jpg") files.push_back(e.path().string());
+      if (lowvis::IsImageFileName(e.path().string())) files.push_back(e.path().string());
     }
     std::sort(files.begin(), files.end());
     for (const std::string& f : files) {

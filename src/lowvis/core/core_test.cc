@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 
 #include "lowvis/core/error.h"
+#include "lowvis/core/file.h"
 #include "lowvis/core/image.h"
 #include "lowvis/core/parallel.h"
 #include "lowvis/core/rng.h"
@@ -107,6 +108,41 @@ TEST(Timer, MeasuresNonNegativeElapsedTime) {
   volatile double sink = 0;
   for (int i = 0; i < 100000; ++i) sink = sink + i;
   EXPECT_GE(t.ElapsedMs(), 0.0);
+}
+
+}  // namespace
+}  // namespace lowvis
+
+namespace lowvis {
+namespace {
+
+TEST(ReadFileBytes, ReadsAFileAndNamesThePathOfAnyProblem) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "lowvis_core_read_file_bytes";
+  std::filesystem::create_directories(dir);
+  const std::string file = (dir / "x.bin").string();
+  {
+    std::ofstream out(file, std::ios::binary);
+    out.write("a\0b", 3);
+  }
+  EXPECT_EQ(ReadFileBytes(file, "test file"), (std::vector<uint8_t>{'a', 0, 'b'}));
+  for (const std::string& bad : {(dir / "missing.bin").string(), dir.string()}) {
+    try {
+      ReadFileBytes(bad, "test file");
+      ADD_FAILURE() << "expected IoError for " << bad;
+    } catch (const IoError& e) {
+      EXPECT_EQ(e.path(), bad);
+    }
+  }
+  std::filesystem::remove_all(dir);
+}
+
+TEST(IsImageFileName, KnownExtensionsInAnyCase) {
+  for (const char* yes : {"a.jpg", "dir/b.JPEG", "c.png", "d.Tif", "e.tiff", "f.pgm", "g.ppm", "h.bmp"}) {
+    EXPECT_TRUE(IsImageFileName(yes)) << yes;
+  }
+  for (const char* no : {"a.txt", "jpg", "dir.png/readme", "b.jpg.bak", "", ".png.csv"}) {
+    EXPECT_FALSE(IsImageFileName(no)) << no;
+  }
 }
 
 }  // namespace

@@ -2,11 +2,11 @@
 
 #include <cstdint>
 #include <cstring>
-#include <fstream>
 #include <map>
 #include <memory>
 
 #include "lowvis/core/error.h"
+#include "lowvis/core/file.h"
 
 namespace lowvis {
 namespace {
@@ -42,12 +42,7 @@ std::string HeaderField(const std::string& path, const std::string& header, cons
 }
 
 NpyFile ReadNpyFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) throw IoError(path, "cannot open npy file");
-  const std::streamsize size = in.tellg();
-  std::vector<uint8_t> bytes(static_cast<size_t>(std::max<std::streamsize>(size, 0)));
-  in.seekg(0);
-  if (size > 0 && !in.read(reinterpret_cast<char*>(bytes.data()), size)) throw IoError(path, "read error");
+  const std::vector<uint8_t> bytes = ReadFileBytes(path, "npy file");
   if (bytes.size() < 10 || std::memcmp(bytes.data(), "\x93NUMPY", 6) != 0) {
     throw IoError(path, "not a .npy file (bad magic)");
   }

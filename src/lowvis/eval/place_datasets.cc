@@ -6,6 +6,7 @@
 #include <set>
 
 #include "lowvis/core/error.h"
+#include "lowvis/core/file.h"
 #include "lowvis/eval/npy.h"
 
 namespace lowvis {
@@ -14,12 +15,9 @@ namespace fs = std::filesystem;
 std::vector<std::string> ListImages(const std::string& dir) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw IoError(dir, "no such directory");
-  static const std::set<std::string> kExt = {".jpg", ".jpeg", ".png", ".ppm", ".pgm", ".bmp", ".tif", ".tiff"};
   std::vector<std::string> files;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
-    std::string ext = e.path().extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-    if (e.is_regular_file() && kExt.count(ext)) files.push_back(e.path().string());
+    if (e.is_regular_file() && IsImageFileName(e.path().string())) files.push_back(e.path().string());
   }
   if (ec) throw IoError(dir, "cannot list directory: " + ec.message());
   std::sort(files.begin(), files.end());

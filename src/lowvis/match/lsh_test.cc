@@ -10,20 +10,14 @@
 
 #include "lowvis/core/rng.h"
 #include "lowvis/match/matcher.h"
+#include "lowvis/match/testing/random_descriptors.h"
 
 namespace lowvis {
 namespace {
 
 using Knn = std::vector<std::vector<cv::DMatch>>;
 
-cv::Mat RandomBinary(int rows, int bytes, uint64_t seed) {
-  cv::Mat m(rows, bytes, CV_8UC1);
-  Rng rng(seed);
-  for (int r = 0; r < rows; ++r) {
-    for (int c = 0; c < bytes; ++c) m.at<uchar>(r, c) = static_cast<uchar>(rng.UniformInt(0, 255));
-  }
-  return m;
-}
+using test_util::RandomBinary;
 
 // Each query row is a train row with `flips` distinct random bits flipped.
 cv::Mat Planted(const cv::Mat& train, int count, int flips, uint64_t seed) {

@@ -18,20 +18,14 @@
 #include "lowvis/core/rng.h"
 #include "lowvis/match/internal/naive.h"
 #include "lowvis/match/internal/thread_pool.h"
+#include "lowvis/match/testing/random_descriptors.h"
 
 namespace lowvis {
 namespace {
 
 using Knn = std::vector<std::vector<cv::DMatch>>;
 
-cv::Mat RandomBinary(int rows, int bytes, uint64_t seed) {
-  cv::Mat m(rows, bytes, CV_8UC1);
-  Rng rng(seed);
-  for (int r = 0; r < rows; ++r) {
-    for (int c = 0; c < bytes; ++c) m.at<uchar>(r, c) = static_cast<uchar>(rng.UniformInt(0, 255));
-  }
-  return m;
-}
+using test_util::RandomBinary;
 
 // Rows drawn from `distinct` random rows: many exact ties.
 cv::Mat FromSmallSet(int rows, int bytes, int distinct, uint64_t seed) {

@@ -3,18 +3,13 @@
 #include <gtest/gtest.h>
 
 #include "lowvis/core/rng.h"
+#include "lowvis/match/testing/random_descriptors.h"
 
 namespace lowvis {
 namespace {
 
 // Balanced random descriptors (about half the bits set, never near-empty).
-cv::Mat Random(int n, Rng& rng) {
-  cv::Mat m(n, 32, CV_8UC1);
-  for (int r = 0; r < n; ++r) {
-    for (int c = 0; c < 32; ++c) m.at<uint8_t>(r, c) = static_cast<uint8_t>(rng.UniformInt(0, 255));
-  }
-  return m;
-}
+cv::Mat Random(int n, Rng& rng) { return test_util::RandomBinary(n, 32, rng); }
 
 // `d` with `flips` distinct low bits of each byte 0..flips-1 flipped.
 cv::Mat Flip(const cv::Mat& d, int flips) {

@@ -11,6 +11,7 @@
 #include <fstream>
 
 #include "lowvis/core/error.h"
+#include "lowvis/core/file.h"
 
 namespace lowvis {
 namespace {
@@ -126,12 +127,7 @@ PlaceDatabase PlaceDatabase::Create(const std::string& path, const std::string& 
 }
 
 PlaceDatabase PlaceDatabase::Open(const std::string& path) {
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) throw IoError(path, "cannot open place database");
-  const std::streamsize size = in.tellg();
-  std::vector<uint8_t> buf(static_cast<size_t>(std::max<std::streamsize>(size, 0)));
-  in.seekg(0);
-  if (size > 0 && !in.read(reinterpret_cast<char*>(buf.data()), size)) throw IoError(path, "read error");
+  const std::vector<uint8_t> buf = ReadFileBytes(path, "place database");
   const uint8_t* p = buf.data();
   const size_t n = buf.size();
   if (n < 24 || std::memcmp(p, kMagic, 8) != 0) throw IoError(path, "not a lowvis place database (bad magic)");

@@ -9,17 +9,12 @@
 
 #include "lowvis/core/error.h"
 #include "lowvis/core/rng.h"
+#include "lowvis/match/testing/random_descriptors.h"
 
 namespace lowvis {
 namespace {
 
-cv::Mat RandomRows(int n, int bytes, Rng& rng) {
-  cv::Mat m(n, bytes, CV_8UC1);
-  for (int r = 0; r < n; ++r) {
-    for (int c = 0; c < bytes; ++c) m.at<uint8_t>(r, c) = static_cast<uint8_t>(rng.UniformInt(0, 255));
-  }
-  return m;
-}
+cv::Mat RandomRows(int n, int bytes, Rng& rng) { return test_util::RandomBinary(n, bytes, rng); }
 
 // Copies of `centre` with `flips` random bits flipped.
 cv::Mat Around(const cv::Mat& centre, int n, int flips, Rng& rng) {

@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "lowvis/core/error.h"
+#include "lowvis/core/file.h"
 #include "lowvis/core/image.h"
 #include "lowvis/core/parallel.h"
 #include "lowvis/core/rng.h"
@@ -33,18 +34,12 @@ void MiningOptions::Validate() const {
 
 std::vector<std::string> ListImages(const std::vector<std::string>& paths) {
   namespace fs = std::filesystem;
-  const std::vector<std::string> exts = {".jpg", ".jpeg", ".png", ".ppm", ".pgm", ".bmp", ".tif", ".tiff"};
-  auto is_image = [&](const fs::path& p) {
-    std::string e = p.extension().string();
-    std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    return std::find(exts.begin(), exts.end(), e) != exts.end();
-  };
   std::vector<std::string> out;
   for (const std::string& p : paths) {
     if (!fs::exists(p)) throw IoError(p, "no such file or directory");
     if (fs::is_directory(p)) {
       for (const auto& entry : fs::recursive_directory_iterator(p)) {
-        if (entry.is_regular_file() && is_image(entry.path())) out.push_back(entry.path().string());
+        if (entry.is_regular_file() && IsImageFileName(entry.path().string())) out.push_back(entry.path().string());
       }
     } else {
       out.push_back(p);

@@ -1,6 +1,8 @@
 #include "lowvis/train/trainers.h"
 
 #include <algorithm>
+#include <stdexcept>
+#include <utility>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -205,6 +207,44 @@ int CodeHamming(const cv::Mat& codes, int i, int j) {
   return d;
 }
 
+// The best threshold of one candidate from its score differences per
+// response bin: the running sum base + diff[0..t] is scanned for its maximum
+// (`maximise`) or minimum; the threshold is the bin minus `offset`.
+std::pair<double, int> BestThreshold(const std::vector<double>& diff, double base, int bins, int offset,
+                                     bool maximise) {
+  double acc = base, best = maximise ? -1e300 : 1e300;
+  int bt = 0;
+  for (int t = 0; t < bins - 1; ++t) {
+    acc += diff[static_cast<size_t>(t)];
+    if (maximise ? acc > best : acc < best) {
+      best = acc;
+      bt = t - offset;
+    }
+  }
+  return {best, bt};
+}
+
+// The index of the best candidate (by `score`, higher when `maximise`) whose
+// feature with its threshold is not selected yet; std::runtime_error when
+// every candidate is (the pool is too small for the bits asked for).
+size_t PickCandidate(const std::vector<Candidate>& cands, const std::vector<int>& best_t,
+                     const std::vector<double>& score, const std::vector<BoxFeature>& selected, float q,
+                     bool maximise) {
+  int bc = -1;
+  for (size_t c = 0; c < cands.size(); ++c) {
+    BoxFeature f = cands[c].f;
+    f.threshold = (static_cast<float>(best_t[c]) + 0.5f) / q;
+    if (std::find(selected.begin(), selected.end(), f) != selected.end()) continue;
+    const auto b = static_cast<size_t>(bc);
+    if (bc < 0 || (maximise ? score[c] > score[b] : score[c] < score[b])) bc = static_cast<int>(c);
+  }
+  if (bc < 0) {
+    throw std::runtime_error("training: all " + std::to_string(cands.size()) +
+                             " candidate features of this bit are already selected; raise --candidates");
+  }
+  return static_cast<size_t>(bc);
+}
+
 }  // namespace
 
 cv::Mat PartialBoxDescriptors(const PatchSet& set, const std::vector<BoxFeature>& features) {
@@ -343,31 +383,17 @@ BoxTable TrainBeblid(const PatchSet& train, const PatchSet* validation, const Tr
         diff[static_cast<size_t>(std::min(qa, qb) + kOff)] -= 2 * wl;
         diff[static_cast<size_t>(std::max(qa, qb) + kOff)] += 2 * wl;
       }
-      double acc = base, best = -1e300;
-      int bt = 0;
-      for (int t = 0; t < kBins - 1; ++t) {
-        acc += diff[static_cast<size_t>(t)];
-        if (acc > best) {
-          best = acc;
-          bt = t - kOff;
-        }
-      }
+      const auto [best, bt] = BestThreshold(diff, base, kBins, kOff, true);
       best_score[static_cast<size_t>(c)] = best;
       best_t[static_cast<size_t>(c)] = bt;
     });
-    int bc = -1;
-    for (size_t c = 0; c < cands.size(); ++c) {
-      BoxFeature f = cands[c].f;
-      f.threshold = (static_cast<float>(best_t[c]) + 0.5f) / kQ;
-      if (std::find(selected.begin(), selected.end(), f) != selected.end()) continue;
-      if (bc < 0 || best_score[c] > best_score[static_cast<size_t>(bc)]) bc = static_cast<int>(c);
-    }
-    BoxFeature f = cands[static_cast<size_t>(bc)].f;
-    f.threshold = (static_cast<float>(best_t[static_cast<size_t>(bc)]) + 0.5f) / kQ;
+    const size_t bc = PickCandidate(cands, best_t, best_score, selected, kQ, true);
+    BoxFeature f = cands[bc].f;
+    f.threshold = (static_cast<float>(best_t[bc]) + 0.5f) / kQ;
     selected.push_back(f);
     // AdaBoost update with the shared weight.
-    const int16_t* r = resp.data() + static_cast<size_t>(bc) * idx.size();
-    const int t = best_t[static_cast<size_t>(bc)];
+    const int16_t* r = resp.data() + bc * idx.size();
+    const int t = best_t[bc];
     double sum = 0, loss = 0;
     for (int i = 0; i < np; ++i) {
       const int ha = r[pa[static_cast<size_t>(i)]] <= t ? 1 : -1, hb = r[pb[static_cast<size_t>(i)]] <= t ? 1 : -1;
@@ -511,30 +537,16 @@ BoxTable TrainBad(const PatchSet& train, const PatchSet* validation, const Train
         diff[static_cast<size_t>(q[ord[1]] + kOff)] += l2 - l1;
         diff[static_cast<size_t>(q[ord[2]] + kOff)] += l0 - l2;
       }
-      double acc = base, best = 1e300;
-      int bt = 0;
-      for (int b = 0; b < kBins - 1; ++b) {
-        acc += diff[static_cast<size_t>(b)];
-        if (acc < best) {
-          best = acc;
-          bt = b - kOff;
-        }
-      }
+      const auto [best, bt] = BestThreshold(diff, base, kBins, kOff, false);
       best_loss[static_cast<size_t>(c)] = best;
       best_t[static_cast<size_t>(c)] = bt;
     });
-    int bc = -1;
-    for (size_t c = 0; c < cands.size(); ++c) {
-      BoxFeature f = cands[c].f;
-      f.threshold = (static_cast<float>(best_t[c]) + 0.5f) / kQ;
-      if (std::find(selected.begin(), selected.end(), f) != selected.end()) continue;
-      if (bc < 0 || best_loss[c] < best_loss[static_cast<size_t>(bc)]) bc = static_cast<int>(c);
-    }
-    BoxFeature f = cands[static_cast<size_t>(bc)].f;
-    f.threshold = (static_cast<float>(best_t[static_cast<size_t>(bc)]) + 0.5f) / kQ;
+    const size_t bc = PickCandidate(cands, best_t, best_loss, selected, kQ, false);
+    BoxFeature f = cands[bc].f;
+    f.threshold = (static_cast<float>(best_t[bc]) + 0.5f) / kQ;
     selected.push_back(f);
     log->loss_before.push_back(base / T);
-    log->loss.push_back(best_loss[static_cast<size_t>(bc)] / T);
+    log->loss.push_back(best_loss[bc] / T);
     // New bit for every training patch (exact extraction rule).
     AddBit(train, f, it, o.threads, &codes);
     if (validation && ((it + 1) % o.validate_every == 0 || it + 1 == o.bits)) {

@@ -58,6 +58,22 @@ float Cost(const float* nx, const float* ny, const float* nz, const float* w, in
   return cost;
 }
 
+// The direction j of dir[0..2] that the line with normal n supports best
+// (smallest |n . dir[j]|, below tau), or -1; *error gets that residual.
+int NearestDirection(const cv::Vec3d& n, const cv::Vec3d dir[3], double tau, double* error) {
+  int bj = -1;
+  double be = tau;
+  for (int j = 0; j < 3; ++j) {
+    const double e = std::abs(n.dot(dir[j]));
+    if (e < be) {
+      be = e;
+      bj = j;
+    }
+  }
+  *error = be;
+  return bj;
+}
+
 cv::Matx33d Skew(const cv::Vec3d& v) {
   return cv::Matx33d(0, -v[2], v[1], v[2], 0, -v[0], -v[1], v[0], 0);
 }
@@ -310,15 +326,8 @@ void VpEstimator::EstimateCalibrated(const Segments& lines, cv::Size image_size,
     cv::Matx33d M[3] = {cv::Matx33d::zeros(), cv::Matx33d::zeros(), cv::Matx33d::zeros()};
     for (int k = 0; k < m; ++k) {
       const cv::Vec3d n = n_at(k);
-      int bj = -1;
-      double be = tau;
-      for (int j = 0; j < 3; ++j) {
-        const double e = std::abs(n.dot(dir[j]));
-        if (e < be) {
-          be = e;
-          bj = j;
-        }
-      }
+      double be = 0;
+      const int bj = NearestDirection(n, dir, tau, &be);
       if (bj < 0) continue;
       const double t = 1 - (be / tau) * (be / tau);
       M[bj] += (w_[k] * t * t) * (n * n.t());
@@ -348,16 +357,8 @@ void VpEstimator::EstimateCalibrated(const Segments& lines, cv::Size image_size,
   double support[3] = {0, 0, 0};
   int count[3] = {0, 0, 0};
   for (int k = 0; k < m; ++k) {
-    const cv::Vec3d n = n_at(k);
-    int bj = -1;
-    double be = tau;
-    for (int j = 0; j < 3; ++j) {
-      const double e = std::abs(n.dot(dir[j]));
-      if (e < be) {
-        be = e;
-        bj = j;
-      }
-    }
+    double be = 0;
+    const int bj = NearestDirection(n_at(k), dir, tau, &be);
     if (bj >= 0) {
       support[bj] += w_[k];
       ++count[bj];
