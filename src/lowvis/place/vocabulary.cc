@@ -242,6 +242,8 @@ void Vocabulary::Bind() {
   nodes_ = reinterpret_cast<const Node*>(base);
   word_nodes_ = reinterpret_cast<const uint32_t*>(base + num_nodes_ * sizeof(Node));
   descriptors_ = base + num_nodes_ * sizeof(Node) + Align16(num_words_ * sizeof(uint32_t));
+  word_kernel_ = bytes_ % 8 == 0 && bytes_ <= 8 * kMaxWordsFast &&
+                 reinterpret_cast<uintptr_t>(descriptors_) % alignof(uint64_t) == 0;
 }
 
 Vocabulary Vocabulary::Train(const std::vector<cv::Mat>& per_image, const VocabularyOptions& o,
@@ -345,8 +347,7 @@ uint32_t Vocabulary::WordOf(const uint8_t* d, uint32_t* node_at_level, int direc
   if (node_at_level) *node_at_level = 0;
   // Whole 64-bit words: the run-time dispatched (POPCNT) kernel over the
   // contiguous children; other widths: the portable byte loop.
-  const bool words = bytes_ % 8 == 0 && bytes_ <= 8 * kMaxWordsFast &&
-                     reinterpret_cast<uintptr_t>(descriptors_) % alignof(uint64_t) == 0;
+  const bool words = word_kernel_;
   uint64_t q[kMaxWordsFast];
   uint32_t dist[256];
   if (words) std::memcpy(q, d, static_cast<size_t>(bytes_));

@@ -97,6 +97,7 @@ class Vocabulary {
   const Node* nodes_ = nullptr;          // BFS order; node 0 is the root
   const uint32_t* word_nodes_ = nullptr; // word id -> node
   const uint8_t* descriptors_ = nullptr;
+  bool word_kernel_ = false;  // whole 64-bit words, aligned: WordOf uses the POPCNT kernel
 };
 
 }  // namespace lowvis
