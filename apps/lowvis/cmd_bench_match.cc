@@ -194,11 +194,17 @@ int RunBenchMatch(const BenchMatchArgs& args) {
         group.push_back(r);
       }
       // Interleaved repetitions, a fresh output each time for both sides.
+      // Each timed call follows an untimed call of the same method, so that
+      // both time the steady state of back-to-back calls: on this VM a
+      // worker thread left idle for a millisecond can take milliseconds to
+      // be scheduled again, which would otherwise decide the 2-thread rows.
       std::vector<double> cv_ms, cv_cpu;
       std::vector<std::vector<double>> ours_ms(kernels.size()), ours_cpu(kernels.size());
       for (int rep = 0; rep < args.reps; ++rep) {
         {
           Knn out;
+          matcher.knnMatch(set.query, set.train, out, kK);
+          out.clear();
           const double cpu0 = ProcessCpuMs();
           Timer timer;
           matcher.knnMatch(set.query, set.train, out, kK);
@@ -207,6 +213,8 @@ int RunBenchMatch(const BenchMatchArgs& args) {
         }
         for (size_t i = 0; i < kernels.size(); ++i) {
           Knn out;
+          KnnMatchHamming(set.query, set.train, kK, threads, kernels[i], &out);
+          out.clear();
           const double cpu0 = ProcessCpuMs();
           Timer timer;
           KnnMatchHamming(set.query, set.train, kK, threads, kernels[i], &out);
@@ -280,7 +288,8 @@ int RunBenchMatch(const BenchMatchArgs& args) {
             << CpuFeaturesString() << ")\n\n"
             << main_table.ToString() << "\nEvery kernel:\n\n"
             << kernel_table.ToString() << "\n"
-            << "Medians of " << args.reps << " interleaved runs after one warm-up; speed-up = "
+            << "Medians of " << args.reps << " interleaved runs after one warm-up, each timed call "
+            << "right after an untimed call of the same method (steady state); speed-up = "
             << "cv::BFMatcher(NORM_HAMMING).knnMatch median / ours, both at the row's thread count "
             << "(cv::setNumThreads); scaling = ours at 1 thread / ours at the row's threads; "
             << "CPU-time speed-up = the same ratio of process CPU times (robust to other load); "

@@ -102,13 +102,26 @@ bool PrepareOutput(int query_rows, int train_rows, std::vector<std::vector<cv::D
   return query_rows == 0 || train_rows == 0;
 }
 
-// Query chunking for threads: multiples of 8 rows, about 8 chunks per thread
-// (taken dynamically), so that a helper that starts late costs at most a
-// small chunk at the end.
-int ChunkRows(int rows, int threads) {
-  if (threads <= 1) return std::max(8, (rows + 7) / 8 * 8);
-  const int per = (rows + 8 * threads - 1) / (8 * threads);
-  return std::max(8, (per + 7) / 8 * 8);
+// Query chunking for threads: guided scheduling. Chunks are taken in order
+// by whichever thread is free; each is about 1/(2 t) of the rows still left,
+// in multiples of 8, never under kMinChunk rows. The large first chunks keep
+// the per-chunk cost low, and the small last ones let the threads finish
+// within a few microseconds of each other (equal chunks of 1/16 of the work
+// left one thread idle for half a chunk on average, 5 % of a 2-thread call).
+// Returns the chunk starts followed by the end (nq8).
+std::vector<int> GuidedChunks(int nq8, int threads) {
+  constexpr int kMinChunk = 16;
+  std::vector<int> starts;
+  if (threads <= 1) return {0, nq8};
+  for (int q = 0; q < nq8;) {
+    starts.push_back(q);
+    const int left = nq8 - q;
+    int size = (left / (2 * threads) + 7) / 8 * 8;
+    size = std::min(left, std::max(kMinChunk, size));
+    q += size;
+  }
+  starts.push_back(nq8);
+  return starts;
 }
 
 inline cv::DMatch KeyToMatch(int query_idx, uint64_t key) {
@@ -128,13 +141,13 @@ void KnnHamming(const cv::Mat& query, const cv::Mat& train, int k, int threads,
   pt.words = words;
   pt.lanes = kernel.lanes;
   const int nq8 = (nq + 7) / 8 * 8;
-  const int chunk = ChunkRows(nq, t);
-  const int chunks = (nq8 + chunk - 1) / chunk;
+  const std::vector<int> starts = GuidedChunks(nq8, t);
+  const int chunks = static_cast<int>(starts.size()) - 1;
   const int keep = std::min(k, train.rows);
   if (k <= 2) {
     match_internal::PoolParallelFor(0, chunks, t, [&](int c) {
-      const int q0 = c * chunk;
-      const int q1 = std::min(nq8, q0 + chunk);
+      const int q0 = starts[static_cast<size_t>(c)];
+      const int q1 = starts[static_cast<size_t>(c) + 1];
       // Each chunk packs its own queries (zero rows up to a multiple of 8).
       const AlignedWords queries =
           match_internal::PackRows(query.rowRange(q0, std::min(q1, nq)), 1, q1 - q0);
@@ -150,8 +163,8 @@ void KnnHamming(const cv::Mat& query, const cv::Mat& train, int k, int threads,
   }
   const int padded_rows = (train.rows + kernel.lanes - 1) / kernel.lanes * kernel.lanes;
   match_internal::PoolParallelFor(0, chunks, t, [&](int c) {
-    const int q0 = c * chunk;
-    const int q1 = std::min(nq, q0 + chunk);
+    const int q0 = starts[static_cast<size_t>(c)];
+    const int q1 = std::min(nq, starts[static_cast<size_t>(c) + 1]);
     if (q0 >= q1) return;
     const AlignedWords queries = match_internal::PackRows(query.rowRange(q0, q1), 1, q1 - q0);
     std::vector<uint32_t> dist(static_cast<size_t>(padded_rows));

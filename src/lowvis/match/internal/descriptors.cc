@@ -59,6 +59,20 @@ AlignedWords PackRows(const cv::Mat& m, int lanes, int rows_padded) {
   const int64_t blocks = (static_cast<int64_t>(rows_padded) + lanes - 1) / lanes;
   AlignedWords out(static_cast<size_t>(blocks * words * lanes));
   uint64_t* dst = out.data();
+  if (bytes % 8 == 0) {
+    // Whole words (every shipped descriptor): fixed-size copies the compiler
+    // turns into plain loads; the general loop below calls memcpy per word.
+    for (int r = 0; r < m.rows; ++r) {
+      const uchar* src = m.ptr<uchar>(r);
+      uint64_t* base = dst + (static_cast<int64_t>(r / lanes) * words) * lanes + r % lanes;
+      for (int w = 0; w < words; ++w) {
+        uint64_t v = 0;
+        std::memcpy(&v, src + 8 * w, sizeof(v));
+        base[static_cast<int64_t>(w) * lanes] = v;
+      }
+    }
+    return out;
+  }
   for (int r = 0; r < m.rows; ++r) {
     const uchar* src = m.ptr<uchar>(r);
     const int64_t base = (static_cast<int64_t>(r / lanes) * words) * lanes + r % lanes;
