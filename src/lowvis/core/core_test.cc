@@ -1,4 +1,6 @@
 #include <atomic>
+#include <stdexcept>
+#include <vector>
 #include <filesystem>
 #include <fstream>
 
@@ -81,6 +83,30 @@ TEST(Summarize, MedianMinMaxMean) {
   EXPECT_DOUBLE_EQ(s.mean, 2.75);
   EXPECT_EQ(Summarize({}).count, 0);
   EXPECT_DOUBLE_EQ(Summarize({4, 9, 1}).median, 4);
+}
+
+TEST(ParallelFor, PoolCoversEveryIndexOnceNestsAndRethrows) {
+  for (const int threads : {1, 2, 3, 0}) {
+    std::vector<std::atomic<int>> hits(100);
+    ParallelFor(0, 100, threads, [&](int i) {
+      ++hits[static_cast<size_t>(i)];
+      if (i == 7) {  // a nested call while the pool is busy falls back, never deadlocks
+        std::atomic<int> inner{0};
+        ParallelFor(0, 10, 2, [&](int) { ++inner; });
+        EXPECT_EQ(inner.load(), 10);
+      }
+    });
+    for (const auto& h : hits) EXPECT_EQ(h.load(), 1);
+    EXPECT_THROW(ParallelFor(0, 50, threads,
+                             [](int i) {
+                               if (i == 31) throw std::runtime_error("x");
+                             }),
+                 std::runtime_error);
+  }
+  // Usable again after an exception, with more threads than before.
+  std::atomic<int> n{0};
+  ParallelFor(0, 64, 4, [&](int) { ++n; });
+  EXPECT_EQ(n.load(), 64);
 }
 
 TEST(ParallelFor, VisitsEveryIndexOnceAndRethrows) {

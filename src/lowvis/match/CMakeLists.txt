@@ -12,7 +12,7 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64|i.86)$")
 endif()
 
 lowvis_add_library(lowvis_match
-  SOURCES matcher.cc lsh.cc hamming.cc internal/descriptors.cc internal/naive.cc internal/thread_pool.cc
+  SOURCES matcher.cc lsh.cc hamming.cc internal/descriptors.cc internal/naive.cc
           ${LOWVIS_MATCH_KERNELS}
   DEPS lowvis_core opencv_core)
 

@@ -11,7 +11,6 @@
 #include "lowvis/core/rng.h"
 #include "lowvis/match/hamming.h"
 #include "lowvis/match/internal/descriptors.h"
-#include "lowvis/match/internal/thread_pool.h"
 #include "lowvis/match/matcher.h"
 
 namespace lowvis {
@@ -90,7 +89,7 @@ void HammingLsh::Knn(const cv::Mat& query, int k, int threads,
   const int chunk = std::max(1, (nq + 4 * t - 1) / (4 * t));
   const int chunks = (nq + chunk - 1) / chunk;
   std::atomic<int64_t> total_probes{0}, total_candidates{0};
-  match_internal::PoolParallelFor(0, chunks, t, [&](int c) {
+  ParallelFor(0, chunks, t, [&](int c) {
     std::vector<uint32_t> stamp(static_cast<size_t>(rows_), 0);
     std::vector<uint32_t> cand;
     std::vector<uint32_t> dist;

@@ -11,7 +11,6 @@
 #include "lowvis/core/parallel.h"
 #include "lowvis/match/internal/descriptors.h"
 #include "lowvis/match/internal/hamming_kernels.h"
-#include "lowvis/match/internal/thread_pool.h"
 
 namespace lowvis {
 namespace {
@@ -132,7 +131,7 @@ void KnnHamming(const cv::Mat& query, const cv::Mat& train, int k, int threads,
                 const KernelEntry& kernel, std::vector<std::vector<cv::DMatch>>* out) {
   const int nq = query.rows;
   const int t = std::max(1, std::min(ResolveThreads(threads), (nq + 7) / 8));
-  match_internal::PoolPrewake(t);  // the helpers wake up while the train set is packed
+  ParallelPrewake(t);  // the helpers wake up while the train set is packed
   const int words = match_internal::WordsFor(train.cols);
   const AlignedWords packed = match_internal::PackRows(train, kernel.lanes, train.rows);
   PackedTrain pt;
@@ -145,7 +144,7 @@ void KnnHamming(const cv::Mat& query, const cv::Mat& train, int k, int threads,
   const int chunks = static_cast<int>(starts.size()) - 1;
   const int keep = std::min(k, train.rows);
   if (k <= 2) {
-    match_internal::PoolParallelFor(0, chunks, t, [&](int c) {
+    ParallelFor(0, chunks, t, [&](int c) {
       const int q0 = starts[static_cast<size_t>(c)];
       const int q1 = starts[static_cast<size_t>(c) + 1];
       // Each chunk packs its own queries (zero rows up to a multiple of 8).
@@ -162,7 +161,7 @@ void KnnHamming(const cv::Mat& query, const cv::Mat& train, int k, int threads,
     return;
   }
   const int padded_rows = (train.rows + kernel.lanes - 1) / kernel.lanes * kernel.lanes;
-  match_internal::PoolParallelFor(0, chunks, t, [&](int c) {
+  ParallelFor(0, chunks, t, [&](int c) {
     const int q0 = starts[static_cast<size_t>(c)];
     const int q1 = std::min(nq, starts[static_cast<size_t>(c) + 1]);
     if (q0 >= q1) return;
@@ -209,7 +208,7 @@ void KnnL2(const cv::Mat& query, const cv::Mat& train, int k, int threads,
   const int t = std::max(1, std::min(ResolveThreads(threads), nq));
   const int chunk = std::max(1, (nq + 4 * t - 1) / (4 * t));
   const int chunks = (nq + chunk - 1) / chunk;
-  match_internal::PoolParallelFor(0, chunks, t, [&](int c) {
+  ParallelFor(0, chunks, t, [&](int c) {
     std::vector<uint64_t> keys(static_cast<size_t>(n));
     for (int q = c * chunk; q < std::min(nq, (c + 1) * chunk); ++q) {
       const float* a = query.ptr<float>(q);

@@ -17,7 +17,6 @@
 #include "lowvis/core/cpu.h"
 #include "lowvis/core/rng.h"
 #include "lowvis/match/internal/naive.h"
-#include "lowvis/match/internal/thread_pool.h"
 #include "lowvis/match/testing/random_descriptors.h"
 
 namespace lowvis {
@@ -422,30 +421,6 @@ TEST(Match, BadOptionsThrow) {
   o.threads = 1;
   o.max_distance = std::nanf("");
   ExpectInvalid([&] { Match(a, a, cv::NORM_HAMMING, o); }, {"options.max_distance"});
-}
-
-TEST(PoolParallelFor, CoversEveryIndexOnceNestsAndRethrows) {
-  for (const int threads : {1, 2, 3, 0}) {
-    std::vector<std::atomic<int>> hits(100);
-    match_internal::PoolParallelFor(0, 100, threads, [&](int i) {
-      ++hits[static_cast<size_t>(i)];
-      if (i == 7) {  // a nested call while the pool is busy falls back, never deadlocks
-        std::atomic<int> inner{0};
-        match_internal::PoolParallelFor(0, 10, 2, [&](int) { ++inner; });
-        EXPECT_EQ(inner.load(), 10);
-      }
-    });
-    for (const auto& h : hits) EXPECT_EQ(h.load(), 1);
-    EXPECT_THROW(match_internal::PoolParallelFor(0, 50, threads,
-                                                 [](int i) {
-                                                   if (i == 31) throw std::runtime_error("x");
-                                                 }),
-                 std::runtime_error);
-  }
-  // Usable again after an exception, with more threads than before.
-  std::atomic<int> n{0};
-  match_internal::PoolParallelFor(0, 64, 4, [&](int) { ++n; });
-  EXPECT_EQ(n.load(), 64);
 }
 
 }  // namespace

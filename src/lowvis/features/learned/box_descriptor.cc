@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <vector>
 
 #include "lowvis/core/error.h"
 #include "lowvis/core/image.h"
@@ -152,6 +153,31 @@ void DescribeKeypoint(const internal::Integral& integral, const cv::KeyPoint& kp
   }
 }
 
+constexpr int kMinPart = 64;       // keypoints per thread, at least
+constexpr int kMinBandRows = 16;   // image rows per thread, at least
+
+// The pixel row of y, clamped to [0, rows - 1] (non-finite: 0).
+int RowOf(float y, int rows) {
+  return !(y > 0.0f) ? 0 : (y >= static_cast<float>(rows - 1) ? rows - 1 : static_cast<int>(y));
+}
+
+// Keypoint indices ordered by pixel row (non-finite or outside rows go to
+// the nearest end), ties in index order: a counting sort, O(n + rows).
+std::vector<int> RowOrder(const std::vector<cv::KeyPoint>& keypoints, int rows) {
+  const int n = static_cast<int>(keypoints.size());
+  std::vector<int> row(static_cast<size_t>(n));
+  std::vector<int> count(static_cast<size_t>(rows) + 1, 0);
+  for (int i = 0; i < n; ++i) {
+    const int r = RowOf(keypoints[static_cast<size_t>(i)].pt.y, rows);
+    row[static_cast<size_t>(i)] = r;
+    ++count[static_cast<size_t>(r) + 1];
+  }
+  for (int r = 0; r < rows; ++r) count[static_cast<size_t>(r) + 1] += count[static_cast<size_t>(r)];
+  std::vector<int> order(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) order[static_cast<size_t>(count[static_cast<size_t>(row[static_cast<size_t>(i)])]++)] = i;
+  return order;
+}
+
 }  // namespace
 
 void ComputeBoxDescriptors(const cv::Mat& gray, const std::vector<cv::KeyPoint>& keypoints,
@@ -171,27 +197,64 @@ void ComputeBoxDescriptors(const cv::Mat& gray, const std::vector<cv::KeyPoint>&
   // be the worker's own, empty, instance.)
   thread_local internal::Integral tls_integral;
   internal::Integral& integral = tls_integral;
-  integral.Compute(gray);
   const PreparedTable prepared(table);
-  // Visit keypoints top to bottom so that neighbouring ones share cached
-  // integral rows; each row is still written to its keypoint's index.
-  std::vector<std::pair<float, int>> order(static_cast<size_t>(n));
-  for (int i = 0; i < n; ++i) {
-    const float y = keypoints[static_cast<size_t>(i)].pt.y;
-    order[static_cast<size_t>(i)] = {std::isfinite(y) ? y : 0.0f, i};
-  }
-  std::sort(order.begin(), order.end());
-  constexpr int kChunk = 256;
-  const int chunks = (n + kChunk - 1) / kChunk;
-  ParallelFor(0, chunks, std::min(ResolveThreads(threads), chunks), [&](int c) {
+  // Keypoints top to bottom (a counting sort by pixel row; ties in index
+  // order), so that neighbouring ones share cached integral rows; each
+  // descriptor row is still written to its keypoint's index.
+  const std::vector<int> order = RowOrder(keypoints, gray.rows);
+  auto describe = [&](int k0, int k1) {
     ThresholdCache cache;
-    const int end = std::min(n, (c + 1) * kChunk);
-    for (int k = c * kChunk; k < end; ++k) {
-      const int i = order[static_cast<size_t>(k)].second;
+    for (int k = k0; k < k1; ++k) {
+      const int i = order[static_cast<size_t>(k)];
       DescribeKeypoint(integral, keypoints[static_cast<size_t>(i)], table, prepared, patch_scale, &cache,
                        descriptors->ptr<uint8_t>(i));
     }
+  };
+  const int t = std::min({ResolveThreads(threads), (n + kMinPart - 1) / kMinPart,
+                          gray.rows / kMinBandRows});
+  if (t <= 1) {
+    integral.Compute(gray);
+    describe(0, n);
+    return;
+  }
+  // Thread b takes the b-th t-th of the keypoints in row order and
+  // integrates the band of image rows they lie in, so that it mostly reads
+  // integral rows it wrote itself: reading rows another core has just
+  // written costs a cache transfer per line, which left the second thread
+  // about 20 % slower per keypoint. Each band is integrated as if it began
+  // the image; after a join every band below the first gets the bottom row of
+  // everything above it added (sums modulo 2^32: bit for bit the serial
+  // integral).
+  ParallelPrewake(t);
+  integral.Prepare(gray);
+  std::vector<int> first(static_cast<size_t>(t) + 1), bound(static_cast<size_t>(t) + 1);
+  for (int b = 0; b <= t; ++b) first[static_cast<size_t>(b)] = static_cast<int>(static_cast<int64_t>(n) * b / t);
+  bound[0] = 0;
+  bound[static_cast<size_t>(t)] = gray.rows;
+  for (int b = 1; b < t; ++b) {
+    const cv::KeyPoint& kp = keypoints[static_cast<size_t>(order[static_cast<size_t>(first[static_cast<size_t>(b)])])];
+    bound[static_cast<size_t>(b)] = std::max(bound[static_cast<size_t>(b) - 1], RowOf(kp.pt.y, gray.rows));
+  }
+  ParallelFor(0, t, t, [&](int b) {
+    integral.IntegrateRows(gray, bound[static_cast<size_t>(b)], bound[static_cast<size_t>(b) + 1], b == 0);
   });
+  // offsets[b] = the final integral row just above band b (an empty band
+  // adds nothing).
+  const size_t stride = static_cast<size_t>(integral.stride);
+  std::vector<uint32_t> offsets(static_cast<size_t>(t) * stride, 0u);
+  for (int b = 1; b < t; ++b) {
+    const bool empty = bound[static_cast<size_t>(b)] == bound[static_cast<size_t>(b) - 1];
+    const uint32_t* bottom = integral.data.data() + static_cast<size_t>(bound[static_cast<size_t>(b)]) * stride;
+    for (size_t x = 0; x < stride; ++x) {
+      offsets[static_cast<size_t>(b) * stride + x] =
+          offsets[static_cast<size_t>(b - 1) * stride + x] + (empty ? 0u : bottom[x]);
+    }
+  }
+  ParallelFor(1, t, t - 1, [&](int b) {
+    integral.AddToRows(offsets.data() + static_cast<size_t>(b) * stride, bound[static_cast<size_t>(b)],
+                       bound[static_cast<size_t>(b) + 1]);
+  });
+  ParallelFor(0, t, t, [&](int b) { describe(first[static_cast<size_t>(b)], first[static_cast<size_t>(b) + 1]); });
 }
 
 void ComputeBoxDescriptorsFromPatches(const cv::Mat& patches, const BoxTable& table,

@@ -89,15 +89,37 @@ TEST(BoxDescriptor, MatchesNaiveReferenceBitForBit) {
   for (int bits : {256, 512}) {
     const BoxTable table = RandomBoxTable(bits, 3 + bits);
     for (double scale : {1.0, 5.0}) {
-      cv::Mat fast, fast2;
+      cv::Mat fast;
       ComputeBoxDescriptors(img, kps, table, scale, 1, &fast);
-      ComputeBoxDescriptors(img, kps, table, scale, 2, &fast2);
       const cv::Mat ref = reference::BoxDescriptors(img, kps, table, scale);
       ASSERT_EQ(fast.rows, static_cast<int>(kps.size()));
       ASSERT_EQ(fast.cols, bits / 8);
       EXPECT_EQ(DiffBits(fast, ref), 0) << bits << " bits, scale " << scale;
-      EXPECT_EQ(DiffBits(fast, fast2), 0);
+      // Several threads: the banded integral and the split keypoints.
+      for (const int threads : {2, 3, 7}) {
+        cv::Mat par;
+        ComputeBoxDescriptors(img, kps, table, scale, threads, &par);
+        EXPECT_EQ(DiffBits(fast, par), 0) << threads << " threads";
+      }
     }
+  }
+}
+
+// Most keypoints on one row: the bands between them are empty, and the
+// banded integral must still equal the serial one.
+TEST(BoxDescriptor, ThreadsWithEmptyBandsMatchOneThread) {
+  const cv::Mat img = TestImage(300, 200, 5);
+  std::vector<cv::KeyPoint> kps;
+  for (int i = 0; i < 400; ++i) kps.emplace_back(20.0f + 0.6f * static_cast<float>(i), 90.5f, 31.0f, 7.0f * i);
+  for (int i = 0; i < 40; ++i) kps.emplace_back(150.0f, 5.0f + 4.8f * static_cast<float>(i), 20.0f, 3.0f * i);
+  const BoxTable table = RandomBoxTable(256, 11);
+  cv::Mat one;
+  ComputeBoxDescriptors(img, kps, table, 1.0, 1, &one);
+  EXPECT_EQ(DiffBits(one, reference::BoxDescriptors(img, kps, table, 1.0)), 0);
+  for (const int threads : {2, 4, 6}) {
+    cv::Mat par;
+    ComputeBoxDescriptors(img, kps, table, 1.0, threads, &par);
+    EXPECT_EQ(DiffBits(one, par), 0) << threads << " threads";
   }
 }
 

@@ -17,23 +17,51 @@ struct Integral {
   int width = 0, height = 0, stride = 0;  // image size; stride = width + 1
 
   void Compute(const cv::Mat& gray) {
+    Prepare(gray);
+    IntegrateRows(gray, 0, height, true);
+  }
+
+  // Sets the size and the zero top row; the rows are left to IntegrateRows.
+  void Prepare(const cv::Mat& gray) {
     width = gray.cols;
     height = gray.rows;
     stride = width + 1;
-    // Grows only (the buffer is reused); every entry is written below.
+    // Grows only (the buffer is reused); every entry is written by IntegrateRows.
     const size_t total = static_cast<size_t>(stride) * static_cast<size_t>(height + 1);
     if (data.size() < total) data.resize(total);
     std::fill(data.begin(), data.begin() + stride, 0u);
-    for (int y = 0; y < height; ++y) {
+  }
+
+  // Integrates image rows [y0, y1) into integral rows y0+1..y1. With
+  // `continued` the rows build on integral row y0; without, the band is
+  // integrated as if it started the image (AddToRows then adds what lies
+  // above it).
+  void IntegrateRows(const cv::Mat& gray, int y0, int y1, bool continued) {
+    for (int y = y0; y < y1; ++y) {
       const uint8_t* row = gray.ptr<uint8_t>(y);
-      const uint32_t* above = data.data() + static_cast<size_t>(y) * stride;
       uint32_t* out = data.data() + static_cast<size_t>(y + 1) * stride;
       uint32_t acc = 0;
       out[0] = 0;
+      if (y == y0 && !continued) {
+        for (int x = 0; x < width; ++x) {
+          acc += row[x];
+          out[x + 1] = acc;
+        }
+        continue;
+      }
+      const uint32_t* above = out - stride;
       for (int x = 0; x < width; ++x) {
         acc += row[x];
         out[x + 1] = above[x + 1] + acc;
       }
+    }
+  }
+
+  // Adds `offset` (stride entries) to integral rows y0+1..y1.
+  void AddToRows(const uint32_t* offset, int y0, int y1) {
+    for (int y = y0; y < y1; ++y) {
+      uint32_t* out = data.data() + static_cast<size_t>(y + 1) * stride;
+      for (int x = 0; x < stride; ++x) out[x] += offset[x];
     }
   }
 

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <ctime>
 #include <iostream>
+#include <vector>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -107,9 +108,27 @@ int main(int argc, char** argv) {
       } else {
         one = std::make_unique<HashSiftExtractor>(dynamic_cast<const HashSiftExtractor&>(*ex).table(), o1);
       }
-      const double ms1 = Median(*one, img, kps, reps, true);
-      char buf[96];
-      std::snprintf(buf, sizeof(buf), "  1-thread %.2f ms, scaling %.2fx", ms1, ms1 / ms);
+      // Interleaved, each timed call right after an untimed call of the same
+      // extractor (steady state), wall time on both sides.
+      std::vector<double> t1, tn;
+      for (int r = 0; r < 2 * reps + 1; ++r) {
+        for (int side = 0; side < 2; ++side) {
+          const DescriptorExtractor& e = side == 0 ? *one : *ex;
+          std::vector<cv::KeyPoint> k = kps;
+          cv::Mat d;
+          e.Compute(img, &k, &d);
+          k = kps;
+          Timer timer;
+          e.Compute(img, &k, &d);
+          if (r > 0) (side == 0 ? t1 : tn).push_back(timer.ElapsedMs());
+        }
+      }
+      std::sort(t1.begin(), t1.end());
+      std::sort(tn.begin(), tn.end());
+      const double ms1 = t1[t1.size() / 2], msn = tn[tn.size() / 2];
+      char buf[128];
+      std::snprintf(buf, sizeof(buf), "  interleaved: %d threads %.2f ms, 1 thread %.2f ms, scaling %.2fx",
+                    threads, msn, ms1, ms1 / msn);
       scaling = buf;
     }
     std::printf("%-13s %.2f ms  (%.2fx %s)%s%s\n", name.c_str(), ms, ms / (hs ? sift : orb), hs ? "sift" : "orb",
