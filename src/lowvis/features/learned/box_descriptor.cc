@@ -1,6 +1,7 @@
 #include "lowvis/features/learned/box_descriptor.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <vector>
@@ -155,6 +156,31 @@ void DescribeKeypoint(const internal::Integral& integral, const cv::KeyPoint& kp
 
 constexpr int kMinPart = 64;       // keypoints per thread, at least
 constexpr int kMinBandRows = 16;   // image rows per thread, at least
+constexpr int kStealChunk = 32;    // keypoints
+
+// Chunks [0, count) of one thread's part, taken from the front by its owner
+// and from the back by the others; -1 when none are left.
+class ChunkRange {
+ public:
+  void Reset(int count) { state_.store(static_cast<uint64_t>(static_cast<uint32_t>(count)), std::memory_order_relaxed); }
+  int TakeFront() { return Take(true); }
+  int TakeBack() { return Take(false); }
+
+ private:
+  int Take(bool front) {
+    uint64_t s = state_.load(std::memory_order_relaxed);
+    for (;;) {
+      const uint32_t lo = static_cast<uint32_t>(s >> 32), hi = static_cast<uint32_t>(s);  // [lo, hi) left
+      if (lo >= hi) return -1;
+      const uint64_t next = front ? (static_cast<uint64_t>(lo + 1) << 32) | hi
+                                  : (static_cast<uint64_t>(lo) << 32) | (hi - 1);
+      if (state_.compare_exchange_weak(s, next, std::memory_order_relaxed)) {
+        return static_cast<int>(front ? lo : hi - 1);
+      }
+    }
+  }
+  std::atomic<uint64_t> state_{0};
+};
 
 // The pixel row of y, clamped to [0, rows - 1] (non-finite: 0).
 int RowOf(float y, int rows) {
@@ -202,11 +228,10 @@ void ComputeBoxDescriptors(const cv::Mat& gray, const std::vector<cv::KeyPoint>&
   // order), so that neighbouring ones share cached integral rows; each
   // descriptor row is still written to its keypoint's index.
   const std::vector<int> order = RowOrder(keypoints, gray.rows);
-  auto describe = [&](int k0, int k1) {
-    ThresholdCache cache;
+  auto describe = [&](int k0, int k1, ThresholdCache* cache) {
     for (int k = k0; k < k1; ++k) {
       const int i = order[static_cast<size_t>(k)];
-      DescribeKeypoint(integral, keypoints[static_cast<size_t>(i)], table, prepared, patch_scale, &cache,
+      DescribeKeypoint(integral, keypoints[static_cast<size_t>(i)], table, prepared, patch_scale, cache,
                        descriptors->ptr<uint8_t>(i));
     }
   };
@@ -214,17 +239,17 @@ void ComputeBoxDescriptors(const cv::Mat& gray, const std::vector<cv::KeyPoint>&
                           gray.rows / kMinBandRows});
   if (t <= 1) {
     integral.Compute(gray);
-    describe(0, n);
+    ThresholdCache cache;
+    describe(0, n, &cache);
     return;
   }
-  // Thread b takes the b-th t-th of the keypoints in row order and
-  // integrates the band of image rows they lie in, so that it mostly reads
-  // integral rows it wrote itself: reading rows another core has just
-  // written costs a cache transfer per line, which left the second thread
-  // about 20 % slower per keypoint. Each band is integrated as if it began
-  // the image; after a join every band below the first gets the bottom row of
-  // everything above it added (sums modulo 2^32: bit for bit the serial
-  // integral).
+  // Thread b takes the b-th t-th of the keypoints in row order and writes
+  // the band of integral rows they lie in, so that it mostly reads rows it
+  // wrote itself: reading rows another core has just written costs a cache
+  // transfer per line, which made the second thread up to 40 % slower per
+  // keypoint. Each band starts from the integral row above it, built from
+  // the column sums of the bands above (sums modulo 2^32: bit for bit the
+  // serial integral). Three joins: column sums, bands, keypoints.
   ParallelPrewake(t);
   integral.Prepare(gray);
   std::vector<int> first(static_cast<size_t>(t) + 1), bound(static_cast<size_t>(t) + 1);
@@ -235,26 +260,49 @@ void ComputeBoxDescriptors(const cv::Mat& gray, const std::vector<cv::KeyPoint>&
     const cv::KeyPoint& kp = keypoints[static_cast<size_t>(order[static_cast<size_t>(first[static_cast<size_t>(b)])])];
     bound[static_cast<size_t>(b)] = std::max(bound[static_cast<size_t>(b) - 1], RowOf(kp.pt.y, gray.rows));
   }
-  ParallelFor(0, t, t, [&](int b) {
-    integral.IntegrateRows(gray, bound[static_cast<size_t>(b)], bound[static_cast<size_t>(b) + 1], b == 0);
-  });
-  // offsets[b] = the final integral row just above band b (an empty band
-  // adds nothing).
-  const size_t stride = static_cast<size_t>(integral.stride);
-  std::vector<uint32_t> offsets(static_cast<size_t>(t) * stride, 0u);
-  for (int b = 1; b < t; ++b) {
-    const bool empty = bound[static_cast<size_t>(b)] == bound[static_cast<size_t>(b) - 1];
-    const uint32_t* bottom = integral.data.data() + static_cast<size_t>(bound[static_cast<size_t>(b)]) * stride;
-    for (size_t x = 0; x < stride; ++x) {
-      offsets[static_cast<size_t>(b) * stride + x] =
-          offsets[static_cast<size_t>(b - 1) * stride + x] + (empty ? 0u : bottom[x]);
+  const size_t w = static_cast<size_t>(gray.cols), stride = static_cast<size_t>(integral.stride);
+  std::vector<uint32_t> sums(static_cast<size_t>(t) * w);
+  ParallelFor(0, t, t, [&](int part) {  // column blocks; the last band's sums are never needed
+    const int x0 = gray.cols * part / t, x1 = gray.cols * (part + 1) / t;
+    for (int b = 0; b + 1 < t; ++b) {
+      internal::Integral::ColumnSums(gray, bound[static_cast<size_t>(b)], bound[static_cast<size_t>(b) + 1], x0, x1,
+                                     sums.data() + static_cast<size_t>(b) * w);
     }
-  }
-  ParallelFor(1, t, t - 1, [&](int b) {
-    integral.AddToRows(offsets.data() + static_cast<size_t>(b) * stride, bound[static_cast<size_t>(b)],
-                       bound[static_cast<size_t>(b) + 1]);
   });
-  ParallelFor(0, t, t, [&](int b) { describe(first[static_cast<size_t>(b)], first[static_cast<size_t>(b) + 1]); });
+  // tops[b] = the final integral row above band b (tops[0] = zeros).
+  std::vector<uint32_t> tops(static_cast<size_t>(t) * stride, 0u);
+  for (int b = 1; b < t; ++b) {
+    uint32_t* acc = sums.data() + static_cast<size_t>(b - 1) * w;  // running sums above band b
+    if (b > 1) {
+      const uint32_t* prev = sums.data() + static_cast<size_t>(b - 2) * w;
+      for (size_t x = 0; x < w; ++x) acc[x] += prev[x];
+    }
+    internal::Integral::TopRow(acc, gray.cols, tops.data() + static_cast<size_t>(b) * stride);
+  }
+  ParallelFor(0, t, t, [&](int b) {
+    integral.IntegrateRows(gray, bound[static_cast<size_t>(b)], bound[static_cast<size_t>(b) + 1],
+                           tops.data() + static_cast<size_t>(b) * stride);
+  });
+  // The cost per keypoint varies (border keypoints take the clamped path),
+  // so equal counts do not make equal work: a thread that has finished its
+  // own part takes chunks from the far end of the others'.
+  std::vector<ChunkRange> ranges(static_cast<size_t>(t));
+  for (int b = 0; b < t; ++b) {
+    const int count = first[static_cast<size_t>(b) + 1] - first[static_cast<size_t>(b)];
+    ranges[static_cast<size_t>(b)].Reset((count + kStealChunk - 1) / kStealChunk);
+  }
+  ParallelFor(0, t, t, [&](int b) {
+    ThresholdCache cache;
+    for (int p = 0; p < t; ++p) {
+      const int part = (b + p) % t;
+      const int k_begin = first[static_cast<size_t>(part)], k_end = first[static_cast<size_t>(part) + 1];
+      for (int c; (c = p == 0 ? ranges[static_cast<size_t>(part)].TakeFront()
+                              : ranges[static_cast<size_t>(part)].TakeBack()) >= 0;) {
+        const int k0 = k_begin + c * kStealChunk;
+        describe(k0, std::min(k_end, k0 + kStealChunk), &cache);
+      }
+    }
+  });
 }
 
 void ComputeBoxDescriptorsFromPatches(const cv::Mat& patches, const BoxTable& table,

@@ -18,7 +18,7 @@ struct Integral {
 
   void Compute(const cv::Mat& gray) {
     Prepare(gray);
-    IntegrateRows(gray, 0, height, true);
+    IntegrateRows(gray, 0, height, data.data());
   }
 
   // Sets the size and the zero top row; the rows are left to IntegrateRows.
@@ -32,36 +32,51 @@ struct Integral {
     std::fill(data.begin(), data.begin() + stride, 0u);
   }
 
-  // Integrates image rows [y0, y1) into integral rows y0+1..y1. With
-  // `continued` the rows build on integral row y0; without, the band is
-  // integrated as if it started the image (AddToRows then adds what lies
-  // above it).
-  void IntegrateRows(const cv::Mat& gray, int y0, int y1, bool continued) {
+  // Integrates image rows [y0, y1) into integral rows y0+1..y1, given `top`:
+  // the final integral row y0 (stride entries; data.data() for y0 = 0, or
+  // one built by TopRow from the column sums of the rows above).
+  void IntegrateRows(const cv::Mat& gray, int y0, int y1, const uint32_t* top) {
+    const uint32_t* above = top;
     for (int y = y0; y < y1; ++y) {
       const uint8_t* row = gray.ptr<uint8_t>(y);
       uint32_t* out = data.data() + static_cast<size_t>(y + 1) * stride;
       uint32_t acc = 0;
       out[0] = 0;
-      if (y == y0 && !continued) {
-        for (int x = 0; x < width; ++x) {
-          acc += row[x];
-          out[x + 1] = acc;
-        }
-        continue;
-      }
-      const uint32_t* above = out - stride;
       for (int x = 0; x < width; ++x) {
         acc += row[x];
         out[x + 1] = above[x + 1] + acc;
       }
+      above = out;
     }
   }
 
-  // Adds `offset` (stride entries) to integral rows y0+1..y1.
-  void AddToRows(const uint32_t* offset, int y0, int y1) {
-    for (int y = y0; y < y1; ++y) {
-      uint32_t* out = data.data() + static_cast<size_t>(y + 1) * stride;
-      for (int x = 0; x < stride; ++x) out[x] += offset[x];
+  // Per-column sums of image rows [y0, y1) over columns [x0, x1), into
+  // sums[x0..x1) (modulo 2^32). Rows are added in 16-bit lanes, 257 at a
+  // time (257 * 255 < 2^16), which the compiler vectorises.
+  static void ColumnSums(const cv::Mat& gray, int y0, int y1, int x0, int x1, uint32_t* sums) {
+    std::fill(sums + x0, sums + x1, 0u);
+    uint16_t part[256];
+    for (int xb = x0; xb < x1; xb += 256) {
+      const int n = std::min(256, x1 - xb);
+      for (int yb = y0; yb < y1; yb += 257) {
+        std::fill(part, part + n, static_cast<uint16_t>(0));
+        for (int y = yb; y < std::min(y1, yb + 257); ++y) {
+          const uint8_t* row = gray.ptr<uint8_t>(y) + xb;
+          for (int x = 0; x < n; ++x) part[x] = static_cast<uint16_t>(part[x] + row[x]);
+        }
+        for (int x = 0; x < n; ++x) sums[xb + x] += part[x];
+      }
+    }
+  }
+
+  // The integral row above a band from the column sums of every row above
+  // it: top[0] = 0, top[x + 1] = sums[0] + ... + sums[x].
+  static void TopRow(const uint32_t* sums, int width, uint32_t* top) {
+    uint32_t acc = 0;
+    top[0] = 0;
+    for (int x = 0; x < width; ++x) {
+      acc += sums[x];
+      top[x + 1] = acc;
     }
   }
 
