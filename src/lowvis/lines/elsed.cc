@@ -128,6 +128,18 @@ struct LineFit {
     sxy -= u * v;
     syy -= v * v;
   }
+  // The mean squared perpendicular residual alone (the smaller eigenvalue of
+  // the scatter matrix), computed exactly as Fit() does.
+  [[nodiscard]] double Mse() const {
+    const double inv = 1.0 / static_cast<double>(n);
+    const double mx = static_cast<double>(sx) * inv, my = static_cast<double>(sy) * inv;
+    const double a = static_cast<double>(sxx) * inv - mx * mx;
+    const double b = static_cast<double>(sxy) * inv - mx * my;
+    const double c = static_cast<double>(syy) * inv - my * my;
+    const double half = 0.5 * (a - c);
+    const double r = std::sqrt(half * half + b * b);
+    return std::max(0.5 * (a + c) - r, 0.0);
+  }
   // Returns the mean squared perpendicular residual and the line through the
   // centroid (cx, cy) with unit normal (nx, ny).
   double Fit(double* cx, double* cy, double* nx, double* ny) const {
@@ -153,8 +165,9 @@ struct LineFit {
       vx = 1;
       vy = 0;
     } else {
-      vx /= norm;
-      vy /= norm;
+      const double inv_norm = 1.0 / norm;
+      vx *= inv_norm;
+      vy *= inv_norm;
     }
     *nx = -vy;
     *ny = vx;
@@ -323,10 +336,11 @@ struct ElsedDetector::Impl {
     marks[Index(p.x, p.y)] = kSegment;
     (gr.on_front ? gr.front : gr.back).push_back(p);
     gr.fit.Add(p.x, p.y);
-    // The line is refitted after every inlier while the segment is short, and
-    // after every 4th one beyond 64 pixels, where one pixel moves it by less
-    // than 1/64 px; Finish() refits exactly.
-    if (gr.fit.n <= 64 || (gr.fit.n & 3) == 0) gr.Refit();
+    // The line is refitted after every inlier while the segment is short,
+    // after every 2nd one up to 64 pixels and every 4th one beyond, where one
+    // pixel moves it by less than 1/32 and 1/64 px; Finish() refits exactly.
+    const int64_t n = gr.fit.n;
+    if (n <= 24 || (n & (n <= 64 ? 1 : 3)) == 0) gr.Refit();
   }
 
   // Feeds a drawn pixel to the grower. Returns false when the segment must stop
@@ -336,14 +350,11 @@ struct ElsedDetector::Impl {
       gr.window.push_back(p);
       gr.fit.Add(p.x, p.y);
       if (gr.window.size() - gr.head >= static_cast<size_t>(opt.min_line_length)) {
-        double cx, cy, nx, ny;
-        const double mse = gr.fit.Fit(&cx, &cy, &nx, &ny);
-        if (mse < opt.line_fit_error_threshold) {
+        // Most windows fail: the residual alone decides before the line is
+        // computed.
+        if (gr.fit.Mse() < opt.line_fit_error_threshold) {
           gr.has_line = true;
-          gr.cx = cx;
-          gr.cy = cy;
-          gr.nx = nx;
-          gr.ny = ny;
+          gr.Refit();
           for (size_t k = gr.head; k < gr.window.size(); ++k) {
             marks[Index(gr.window[k].x, gr.window[k].y)] = kSegment;
             gr.back.push_back(gr.window[k]);

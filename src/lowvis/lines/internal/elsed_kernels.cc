@@ -4,6 +4,15 @@
 #include <cstdlib>
 #include <cstring>
 
+// The two image-wide passes are compiled twice, for AVX2 and for the
+// baseline ISA, and the loader picks one for this CPU (GCC target_clones
+// through an ifunc): the int16 loops then run 16 lanes wide instead of 8.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define LOWVIS_AVX2_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define LOWVIS_AVX2_CLONES
+#endif
+
 namespace lowvis::internal {
 
 void GradientPlanes::Resize(int w, int h) {
@@ -62,7 +71,7 @@ inline void GradientRow(const uint8_t* __restrict r0,
 
 }  // namespace
 
-void ComputeGradients(const cv::Mat& gray, int gradient_threshold, GradientPlanes* planes) {
+LOWVIS_AVX2_CLONES void ComputeGradients(const cv::Mat& gray, int gradient_threshold, GradientPlanes* planes) {
   const int w = gray.cols;
   const int h = gray.rows;
   planes->Resize(w, h);
@@ -87,7 +96,7 @@ inline int FirstOnGrid(int lo, int phase, int m) {
 
 }  // namespace
 
-void FindAnchors(const GradientPlanes& planes,
+LOWVIS_AVX2_CLONES void FindAnchors(const GradientPlanes& planes,
                  int threshold,
                  int scan_interval,
                  std::vector<uint8_t>* row_flags,
