@@ -61,12 +61,14 @@ int RunBenchLines(const BenchArgs& args) {
     for (const int threads : thread_counts) {
       const size_t first = rows.size();
       double lsd_ms = 0;
-      for (const std::string& name : LineDetectorNames()) {
-        std::cerr << "bench lines: " << name << " " << size << " threads=" << threads << "\n";
-        const LineTiming t =
-            TimeLineDetector([&name] { return CreateLineDetector(name); }, *images, args.reps, threads);
-        if (name == "lsd") lsd_ms = t.median_ms;
-        rows.push_back({name, size, t, 0});
+      std::cerr << "bench lines: every detector, " << size << " threads=" << threads << "\n";
+      const std::vector<std::string> names = LineDetectorNames();
+      std::vector<LineDetectorFactory> factories;
+      for (const std::string& name : names) factories.push_back([name] { return CreateLineDetector(name); });
+      const std::vector<LineTiming> timings = TimeLineDetectors(factories, *images, args.reps, threads);
+      for (size_t d = 0; d < names.size(); ++d) {
+        if (names[d] == "lsd") lsd_ms = timings[d].median_ms;
+        rows.push_back({names[d], size, timings[d], 0});
       }
       for (size_t i = first; i < rows.size(); ++i) {
         rows[i].ratio = rows[i].t.median_ms > 0 ? lsd_ms / rows[i].t.median_ms : 0;
@@ -97,7 +99,8 @@ int RunBenchLines(const BenchArgs& args) {
   if (!args.data.empty()) command += " --data " + args.data;
   std::cout << table.ToString() << "\n"
             << "Median over " << base.size() << " YorkUrban images of the per-image median of "
-            << args.reps << " runs (after one warm-up); speed-up = LSD median / detector median "
+            << args.reps << " runs; the detectors are interleaved (per image and round, each "
+            << "detector once untimed, then once timed); speed-up = LSD median / detector median "
             << "at the same size and thread count.\n"
             << "Reproduce: " << command << "\n";
   to_stderr.Restore();

@@ -44,10 +44,11 @@ int RunDemo(const DemoArgs& args) {
     const std::string path = (fs::path(args.samples) / f).string();
     const cv::Mat colour = ReadImage(path, cv::IMREAD_COLOR);
     const cv::Mat gray = ToGray8(colour, path);
-    const LineTiming te =
-        TimeLineDetector([] { return CreateLineDetector("elsed"); }, {gray}, args.reps, 1);
-    const LineTiming tl =
-        TimeLineDetector([] { return CreateLineDetector("lsd"); }, {gray}, args.reps, 1);
+    const std::vector<LineTiming> both = TimeLineDetectors(
+        {[] { return CreateLineDetector("elsed"); }, [] { return CreateLineDetector("lsd"); }}, {gray},
+        args.reps, 1);
+    const LineTiming& te = both[0];
+    const LineTiming& tl = both[1];
     const Segments segments = elsed->Detect(gray);
     const std::string drawn = (fs::path(args.out) / (Stem(f) + "_elsed.png")).string();
     WriteImageOutput(drawn, DrawSegmentsOverlay(colour, segments), args.force);

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <atomic>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -16,6 +17,7 @@
 #include "lowvis/core/error.h"
 #include "lowvis/eval/data.h"
 #include "lowvis/eval/homography_io.h"
+#include "lowvis/eval/line_runs.h"
 #include "lowvis/eval/report.h"
 #include "lowvis/eval/synthetic.h"
 #include "lowvis/eval/yorkurban.h"
@@ -76,6 +78,51 @@ Segment Seg(double x0, double y0, double x1, double y1) {
 }
 
 // --- homography_io ---
+
+// A detector that returns `count` segments and counts its calls.
+class CountingDetector : public LineDetector {
+ public:
+  CountingDetector(int count, std::atomic<int>* calls) : count_(count), calls_(calls) {}
+  [[nodiscard]] std::string Name() const override { return "counting"; }
+  using LineDetector::Detect;
+  void Detect(const cv::Mat& image, Segments* segments) override {
+    ++*calls_;
+    segments->assign(static_cast<size_t>(count_ + image.rows % 2), Segment{0, 0, 1, 1, 1});
+  }
+
+ private:
+  int count_;
+  std::atomic<int>* calls_;
+};
+
+TEST(TimeLineDetectors, InterleavesEveryDetectorAndCountsSegments) {
+  const std::vector<cv::Mat> images = {cv::Mat(10, 8, CV_8UC1, cv::Scalar(0)),
+                                       cv::Mat(11, 8, CV_8UC1, cv::Scalar(0)),
+                                       cv::Mat(10, 8, CV_8UC1, cv::Scalar(0))};
+  for (const int threads : {1, 2}) {
+    std::atomic<int> a{0}, b{0};
+    const std::vector<LineTiming> t = TimeLineDetectors(
+        {[&] { return std::make_unique<CountingDetector>(3, &a); },
+         [&] { return std::make_unique<CountingDetector>(7, &b); }},
+        images, 4, threads);
+    ASSERT_EQ(t.size(), 2u);
+    // 3 images x 4 rounds x (untimed + timed) calls each.
+    EXPECT_EQ(a.load(), 24);
+    EXPECT_EQ(b.load(), 24);
+    EXPECT_EQ(t[0].images, 3);
+    EXPECT_EQ(t[0].threads, threads);
+    EXPECT_NEAR(t[0].mean_segments, 3 + 1.0 / 3, 1e-9);  // the 11-row image gets one more
+    EXPECT_NEAR(t[1].mean_segments, 7 + 1.0 / 3, 1e-9);
+    EXPECT_GE(t[0].median_ms, 0.0);
+    EXPECT_LE(t[0].min_ms, t[0].median_ms);
+    EXPECT_GE(t[0].max_ms, t[0].median_ms);
+  }
+  std::atomic<int> c{0};
+  EXPECT_TRUE(TimeLineDetectors({[&] { return std::make_unique<CountingDetector>(1, &c); }}, {}, 1, 1)
+                  .front()
+                  .images == 0);
+  EXPECT_THROW(TimeLineDetectors({}, images, 0, 1), std::invalid_argument);
+}
 
 TEST(ReadHomography, ReadsPlainText) {
   TempDir dir;

@@ -16,43 +16,51 @@
 namespace lowvis {
 namespace fs = std::filesystem;
 
-LineTiming TimeLineDetector(const LineDetectorFactory& factory,
-                            const std::vector<cv::Mat>& images,
-                            int reps,
-                            int threads) {
+std::vector<LineTiming> TimeLineDetectors(const std::vector<LineDetectorFactory>& factories,
+                                          const std::vector<cv::Mat>& images,
+                                          int reps,
+                                          int threads) {
   LOWVIS_CHECK_ARG(reps >= 1, "reps", ">= 1", reps);
-  LineTiming timing;
-  timing.images = static_cast<int>(images.size());
-  timing.threads = std::max(1, std::min(ResolveThreads(threads), std::max(1, timing.images)));
-  if (images.empty()) return timing;
-  std::vector<double> per_image_ms(images.size());
-  std::vector<size_t> counts(images.size());
-  std::vector<std::unique_ptr<LineDetector>> detectors;
-  detectors.reserve(static_cast<size_t>(timing.threads));
-  for (int t = 0; t < timing.threads; ++t) detectors.push_back(factory());
-  ParallelFor(0, timing.threads, timing.threads, [&](int t) {
-    LineDetector& detector = *detectors[static_cast<size_t>(t)];
+  const size_t nd = factories.size();
+  LineTiming base;
+  base.images = static_cast<int>(images.size());
+  base.threads = std::max(1, std::min(ResolveThreads(threads), std::max(1, base.images)));
+  std::vector<LineTiming> timings(nd, base);
+  if (images.empty() || nd == 0) return timings;
+  // per_image_ms[d][i], counts[d][i]
+  std::vector<std::vector<double>> per_image_ms(nd, std::vector<double>(images.size()));
+  std::vector<std::vector<size_t>> counts(nd, std::vector<size_t>(images.size()));
+  std::vector<std::vector<std::unique_ptr<LineDetector>>> detectors(static_cast<size_t>(base.threads));
+  for (auto& mine : detectors) {
+    for (const LineDetectorFactory& f : factories) mine.push_back(f());
+  }
+  ParallelFor(0, base.threads, base.threads, [&](int t) {
+    std::vector<std::unique_ptr<LineDetector>>& mine = detectors[static_cast<size_t>(t)];
     Segments segments;
-    std::vector<double> ms(static_cast<size_t>(reps));
-    for (auto i = static_cast<size_t>(t); i < images.size(); i += static_cast<size_t>(timing.threads)) {
-      detector.Detect(images[i], &segments);  // warm-up: buffers sized
+    std::vector<std::vector<double>> ms(nd, std::vector<double>(static_cast<size_t>(reps)));
+    for (auto i = static_cast<size_t>(t); i < images.size(); i += static_cast<size_t>(base.threads)) {
       for (int r = 0; r < reps; ++r) {
-        Timer timer;
-        detector.Detect(images[i], &segments);
-        ms[static_cast<size_t>(r)] = timer.ElapsedMs();
+        for (size_t d = 0; d < nd; ++d) {
+          mine[d]->Detect(images[i], &segments);  // untimed: buffers sized, caches warm
+          Timer timer;
+          mine[d]->Detect(images[i], &segments);
+          ms[d][static_cast<size_t>(r)] = timer.ElapsedMs();
+          counts[d][i] = segments.size();
+        }
       }
-      per_image_ms[i] = Summarize(ms).median;
-      counts[i] = segments.size();
+      for (size_t d = 0; d < nd; ++d) per_image_ms[d][i] = Summarize(ms[d]).median;
     }
   });
-  const SampleStats s = Summarize(per_image_ms);
-  timing.median_ms = s.median;
-  timing.min_ms = s.min;
-  timing.max_ms = s.max;
-  double total = 0;
-  for (size_t c : counts) total += static_cast<double>(c);
-  timing.mean_segments = total / static_cast<double>(images.size());
-  return timing;
+  for (size_t d = 0; d < nd; ++d) {
+    const SampleStats s = Summarize(per_image_ms[d]);
+    timings[d].median_ms = s.median;
+    timings[d].min_ms = s.min;
+    timings[d].max_ms = s.max;
+    double total = 0;
+    for (size_t c : counts[d]) total += static_cast<double>(c);
+    timings[d].mean_segments = total / static_cast<double>(images.size());
+  }
+  return timings;
 }
 
 std::vector<HomographyPair> MakeSyntheticPairs(const std::vector<cv::Mat>& images,

@@ -26,13 +26,17 @@ struct LineTiming {
   double mean_segments = 0;  // mean segment count per image
 };
 
-// Times `factory`'s detector on CV_8UC1 `images`: one warm-up call, then
-// `reps` timed calls per image; with threads > 1 each worker owns a detector
-// and takes every threads-th image, all workers running at once.
-LineTiming TimeLineDetector(const LineDetectorFactory& factory,
-                            const std::vector<cv::Mat>& images,
-                            int reps,
-                            int threads);
+// Times several detectors on CV_8UC1 `images`, interleaved so that a drift
+// of the machine's speed during the run (frequent on shared VMs) affects
+// them alike: per image, `reps` rounds in which every detector is called
+// once untimed and once timed (the steady state of back-to-back calls, warm
+// buffers and caches). With threads > 1 each worker owns one instance of
+// each detector and takes every threads-th image, all workers running at
+// once. Returns one timing per factory, in order.
+std::vector<LineTiming> TimeLineDetectors(const std::vector<LineDetectorFactory>& factories,
+                                          const std::vector<cv::Mat>& images,
+                                          int reps,
+                                          int threads);
 
 // An image pair related by a known homography (x2 ~ H x1).
 struct HomographyPair {

@@ -7,6 +7,11 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+// GCC 12 reports the jump_lengths initializer list of ElsedOptions as
+// "maybe uninitialized" once operator new is replaced (a false positive).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include "lowvis/lines/elsed.h"
 
 namespace {
