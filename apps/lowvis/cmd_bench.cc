@@ -64,7 +64,8 @@ int RunBenchLines(const BenchArgs& args) {
       std::cerr << "bench lines: every detector, " << size << " threads=" << threads << "\n";
       const std::vector<std::string> names = LineDetectorNames();
       std::vector<LineDetectorFactory> factories;
-      for (const std::string& name : names) factories.push_back([name] { return CreateLineDetector(name); });
+      factories.reserve(names.size());
+      for (const std::string& name : names) factories.emplace_back([name] { return CreateLineDetector(name); });
       const std::vector<LineTiming> timings = TimeLineDetectors(factories, *images, args.reps, threads);
       for (size_t d = 0; d < names.size(); ++d) {
         if (names[d] == "lsd") lsd_ms = timings[d].median_ms;

@@ -13,7 +13,7 @@ class IoError : public std::runtime_error {
   IoError(const std::string& path, const std::string& what)
       : std::runtime_error(path + ": " + what), path_(path) {}
   // The path that failed.
-  const std::string& path() const { return path_; }
+  [[nodiscard]] const std::string& path() const { return path_; }
 
  private:
   std::string path_;

@@ -13,7 +13,7 @@ class Timer {
   // Restarts the stopwatch.
   void Reset() { start_ = Clock::now(); }
   // Milliseconds since construction or the last Reset().
-  double ElapsedMs() const {
+  [[nodiscard]] double ElapsedMs() const {
     return std::chrono::duration<double, std::milli>(Clock::now() - start_).count();
   }
 

@@ -260,7 +260,8 @@ void ComputeBoxDescriptors(const cv::Mat& gray, const std::vector<cv::KeyPoint>&
     const cv::KeyPoint& kp = keypoints[static_cast<size_t>(order[static_cast<size_t>(first[static_cast<size_t>(b)])])];
     bound[static_cast<size_t>(b)] = std::max(bound[static_cast<size_t>(b) - 1], RowOf(kp.pt.y, gray.rows));
   }
-  const size_t w = static_cast<size_t>(gray.cols), stride = static_cast<size_t>(integral.stride);
+  const auto w = static_cast<size_t>(gray.cols);
+  const auto stride = static_cast<size_t>(integral.stride);
   std::vector<uint32_t> sums(static_cast<size_t>(t) * w);
   ParallelFor(0, t, t, [&](int part) {  // column blocks; the last band's sums are never needed
     const int x0 = gray.cols * part / t, x1 = gray.cols * (part + 1) / t;

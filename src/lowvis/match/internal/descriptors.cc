@@ -1,5 +1,6 @@
 #include "lowvis/match/internal/descriptors.h"
 
+#include <cstddef>
 #include <cstring>
 #include <string>
 
@@ -63,11 +64,11 @@ AlignedWords PackRows(const cv::Mat& m, int lanes, int rows_padded) {
     // Whole words (every shipped descriptor): fixed-size copies the compiler
     // turns into plain loads; the general loop below calls memcpy per word.
     for (int r = 0; r < m.rows; ++r) {
-      const uchar* src = m.ptr<uchar>(r);
+      const auto* src = m.ptr<uchar>(r);
       uint64_t* base = dst + (static_cast<int64_t>(r / lanes) * words) * lanes + r % lanes;
       for (int w = 0; w < words; ++w) {
         uint64_t v = 0;
-        std::memcpy(&v, src + 8 * w, sizeof(v));
+        std::memcpy(&v, src + static_cast<ptrdiff_t>(8) * w, sizeof(v));
         base[static_cast<int64_t>(w) * lanes] = v;
       }
     }
