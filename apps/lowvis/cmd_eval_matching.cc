@@ -88,9 +88,8 @@ bool IsTableFile(const std::string& name) {
 
 // "NAME" or "NAME@DETECTOR".
 std::pair<std::string, std::string> SplitMethod(const std::string& m) {
-  const size_t at = m.find('@');
-  if (at == std::string::npos) return {m, IsTableFile(m) ? std::string("orb") : DefaultDetectorFor(m)};
-  return {m.substr(0, at), m.substr(at + 1)};
+  if (m.find('@') != std::string::npos) return SplitDetectorSuffix(m);
+  return {m, IsTableFile(m) ? std::string("orb") : DefaultDetectorFor(m)};
 }
 
 

@@ -128,28 +128,34 @@ struct LineFit {
     sxy -= u * v;
     syy -= v * v;
   }
-  // The mean squared perpendicular residual alone (the smaller eigenvalue of
-  // the scatter matrix), computed exactly as Fit() does.
-  [[nodiscard]] double Mse() const {
+  // Centroid (relative to the origin) and central second moments a = var x,
+  // b = cov xy, c = var y, with r = the half-difference of the eigenvalues.
+  struct Central {
+    double mx, my, a, b, c, r;
+  };
+  [[nodiscard]] Central Moments() const {
+    Central m{};
     const double inv = 1.0 / static_cast<double>(n);
-    const double mx = static_cast<double>(sx) * inv, my = static_cast<double>(sy) * inv;
-    const double a = static_cast<double>(sxx) * inv - mx * mx;
-    const double b = static_cast<double>(sxy) * inv - mx * my;
-    const double c = static_cast<double>(syy) * inv - my * my;
-    const double half = 0.5 * (a - c);
-    const double r = std::sqrt(half * half + b * b);
-    return std::max(0.5 * (a + c) - r, 0.0);
+    m.mx = static_cast<double>(sx) * inv;
+    m.my = static_cast<double>(sy) * inv;
+    m.a = static_cast<double>(sxx) * inv - m.mx * m.mx;
+    m.b = static_cast<double>(sxy) * inv - m.mx * m.my;
+    m.c = static_cast<double>(syy) * inv - m.my * m.my;
+    const double half = 0.5 * (m.a - m.c);
+    m.r = std::sqrt(half * half + m.b * m.b);
+    return m;
+  }
+  // The mean squared perpendicular residual alone (the smaller eigenvalue of
+  // the scatter matrix), exactly as Fit() returns it.
+  [[nodiscard]] double Mse() const {
+    const Central m = Moments();
+    return std::max(0.5 * (m.a + m.c) - m.r, 0.0);
   }
   // Returns the mean squared perpendicular residual and the line through the
   // centroid (cx, cy) with unit normal (nx, ny).
   double Fit(double* cx, double* cy, double* nx, double* ny) const {
-    const double inv = 1.0 / static_cast<double>(n);
-    const double mx = static_cast<double>(sx) * inv, my = static_cast<double>(sy) * inv;
-    const double a = static_cast<double>(sxx) * inv - mx * mx;
-    const double b = static_cast<double>(sxy) * inv - mx * my;
-    const double c = static_cast<double>(syy) * inv - my * my;
-    const double half = 0.5 * (a - c);
-    const double r = std::sqrt(half * half + b * b);
+    const Central m = Moments();
+    const double mx = m.mx, my = m.my, a = m.a, b = m.b, c = m.c, r = m.r;
     const double lmax = 0.5 * (a + c) + r;
     const double lmin = 0.5 * (a + c) - r;
     double vx, vy;

@@ -62,15 +62,17 @@ void HashSiftExtractor::ComputeFromPatches(const cv::Mat& patches, cv::Mat* desc
   ComputeHashSiftFromPatches(patches, table_, descriptors);
 }
 
+std::pair<std::string, std::string> SplitDetectorSuffix(const std::string& name) {
+  const size_t at = name.find('@');
+  if (at == std::string::npos) return {name, std::string()};
+  return {name.substr(0, at), name.substr(at + 1)};
+}
+
 std::unique_ptr<DescriptorExtractor> CreateLearnedDescriptor(const std::string& name,
                                                              const LearnedDescriptorOptions& options) {
   LearnedDescriptorOptions o = options;
-  std::string base = name;
-  const size_t at = name.find('@');
-  if (at != std::string::npos) {
-    base = name.substr(0, at);
-    o.patch_scale = DefaultPatchScale(name.substr(at + 1));
-  }
+  const auto [base, detector] = SplitDetectorSuffix(name);
+  if (name.find('@') != std::string::npos) o.patch_scale = DefaultPatchScale(detector);
   bool known = false;
   for (const std::string& n : LearnedDescriptorNames()) known = known || n == base;
   if (!known) {
@@ -98,7 +100,7 @@ std::unique_ptr<DescriptorExtractor> LoadLearnedDescriptor(const std::string& pa
 
 namespace {
 bool IsLearnedName(const std::string& name) {
-  const std::string base = name.substr(0, name.find('@'));
+  const std::string base = SplitDetectorSuffix(name).first;
   for (const std::string& n : LearnedDescriptorNames()) {
     if (n == base) return true;
   }
@@ -123,8 +125,8 @@ std::vector<std::string> AllDescriptorExtractorNames() {
 
 std::string DefaultDetectorForAny(const std::string& descriptor) {
   if (IsLearnedName(descriptor)) {
-    const size_t at = descriptor.find('@');
-    return at == std::string::npos ? "orb" : descriptor.substr(at + 1);
+    const std::string detector = SplitDetectorSuffix(descriptor).second;
+    return descriptor.find('@') == std::string::npos ? "orb" : detector;
   }
   return DefaultDetectorFor(descriptor);
 }

@@ -9,6 +9,7 @@
 
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "lowvis/features/descriptor_extractor.h"
@@ -72,6 +73,10 @@ std::unique_ptr<DescriptorExtractor> CreateLearnedDescriptor(const std::string& 
 // A learned descriptor from a table file (any kind), e.g. a fresh training output.
 std::unique_ptr<DescriptorExtractor> LoadLearnedDescriptor(const std::string& path,
                                                            const LearnedDescriptorOptions& options = {});
+
+// "NAME@DETECTOR" split at the first '@': {NAME, DETECTOR}; {NAME, ""}
+// without one. The one parser of that suffix (CLI and library).
+std::pair<std::string, std::string> SplitDetectorSuffix(const std::string& name);
 
 // Integration helpers (lowvis_features cannot call into this layer without a
 // dependency cycle, so callers above both use these):

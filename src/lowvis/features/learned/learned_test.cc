@@ -323,6 +323,15 @@ TEST(LearnedTables, EveryShippedTableLoadsAndIsEmbedded) {
   }
 }
 
+TEST(LearnedDescriptor, SplitDetectorSuffix) {
+  EXPECT_EQ(SplitDetectorSuffix("beblid-256@sift"), std::make_pair(std::string("beblid-256"), std::string("sift")));
+  EXPECT_EQ(SplitDetectorSuffix("bad-512"), std::make_pair(std::string("bad-512"), std::string()));
+  EXPECT_EQ(SplitDetectorSuffix("a@b@c"), std::make_pair(std::string("a"), std::string("b@c")));
+  EXPECT_EQ(SplitDetectorSuffix(""), std::make_pair(std::string(), std::string()));
+  EXPECT_EQ(DefaultDetectorForAny("hashsift-512@akaze"), "akaze");
+  EXPECT_EQ(DefaultDetectorForAny("hashsift-512"), "orb");
+}
+
 TEST(LearnedDescriptor, InterfaceContract) {
   const cv::Mat img = TestImage(120, 90, 30);
   const BoxTable table = RandomBoxTable(256, 31);
