@@ -1,6 +1,7 @@
 #include "lowvis/match/matcher.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -131,11 +132,9 @@ void KnnHamming(const cv::Mat& query, const cv::Mat& train, int k, int threads,
                 const KernelEntry& kernel, std::vector<std::vector<cv::DMatch>>* out) {
   const int nq = query.rows;
   const int t = std::max(1, std::min(ResolveThreads(threads), (nq + 7) / 8));
-  ParallelPrewake(t);  // the helpers wake up while the train set is packed
+  ParallelPrewake(t);
   const int words = match_internal::WordsFor(train.cols);
-  const AlignedWords packed = match_internal::PackRows(train, kernel.lanes, train.rows);
   PackedTrain pt;
-  pt.data = packed.data();
   pt.rows = train.rows;
   pt.words = words;
   pt.lanes = kernel.lanes;
@@ -144,14 +143,31 @@ void KnnHamming(const cv::Mat& query, const cv::Mat& train, int k, int threads,
   const int chunks = static_cast<int>(starts.size()) - 1;
   const int keep = std::min(k, train.rows);
   if (k <= 2) {
+    // With threads, every thread packs its own copy of the train set when it
+    // takes its first chunk: reading a copy the caller has just written pulls
+    // every line from the caller's cache (about 10 % of a 2-thread call at
+    // 256 bits), while packing from the source rows costs 5 us per thread.
+    std::vector<AlignedWords> copies(static_cast<size_t>(t));
+    std::atomic<int> next_copy{0};
+    static std::atomic<uint64_t> calls{0};
+    const uint64_t call = ++calls;
     ParallelFor(0, chunks, t, [&](int c) {
+      thread_local uint64_t copy_call = 0;
+      thread_local int copy_slot = 0;
+      if (copy_call != call) {
+        copy_call = call;
+        copy_slot = next_copy.fetch_add(1);
+        copies[static_cast<size_t>(copy_slot)] = match_internal::PackRows(train, kernel.lanes, train.rows);
+      }
+      PackedTrain mine = pt;
+      mine.data = copies[static_cast<size_t>(copy_slot)].data();
       const int q0 = starts[static_cast<size_t>(c)];
       const int q1 = starts[static_cast<size_t>(c) + 1];
       // Each chunk packs its own queries (zero rows up to a multiple of 8).
       const AlignedWords queries =
           match_internal::PackRows(query.rowRange(q0, std::min(q1, nq)), 1, q1 - q0);
       std::vector<uint64_t> keys(static_cast<size_t>(2 * (q1 - q0)));
-      kernel.top2(pt, queries.data(), q1 - q0, keys.data());
+      kernel.top2(mine, queries.data(), q1 - q0, keys.data());
       for (int q = q0; q < std::min(q1, nq); ++q) {
         std::vector<cv::DMatch>& m = (*out)[static_cast<size_t>(q)];
         m.reserve(static_cast<size_t>(keep));
@@ -160,6 +176,8 @@ void KnnHamming(const cv::Mat& query, const cv::Mat& train, int k, int threads,
     });
     return;
   }
+  const AlignedWords packed = match_internal::PackRows(train, kernel.lanes, train.rows);
+  pt.data = packed.data();
   const int padded_rows = (train.rows + kernel.lanes - 1) / kernel.lanes * kernel.lanes;
   ParallelFor(0, chunks, t, [&](int c) {
     const int q0 = starts[static_cast<size_t>(c)];
