@@ -143,24 +143,30 @@ void KnnHamming(const cv::Mat& query, const cv::Mat& train, int k, int threads,
   const int chunks = static_cast<int>(starts.size()) - 1;
   const int keep = std::min(k, train.rows);
   if (k <= 2) {
-    // With threads, every thread packs its own copy of the train set when it
-    // takes its first chunk: reading a copy the caller has just written pulls
-    // every line from the caller's cache (about 10 % of a 2-thread call at
-    // 256 bits), while packing from the source rows costs 5 us per thread.
-    std::vector<AlignedWords> copies(static_cast<size_t>(t));
+    // With threads and a train set that fits a core's cache, every thread
+    // packs its own copy when it takes its first chunk: reading a copy the
+    // caller has just written pulls every line from the caller's cache (about
+    // 10 % of a 2-thread call at 256 bits), while packing from the source rows
+    // costs 5 us per 2000 rows. A larger set is read from memory either way,
+    // so it is packed once and shared.
+    constexpr size_t kOwnCopyMaxBytes = size_t{1} << 20;
+    const bool own_copies =
+        t > 1 && static_cast<size_t>(train.rows) * static_cast<size_t>(words) * 8 <= kOwnCopyMaxBytes;
+    std::vector<AlignedWords> copies(own_copies ? static_cast<size_t>(t) : 1);
+    if (!own_copies) copies[0] = match_internal::PackRows(train, kernel.lanes, train.rows);
     std::atomic<int> next_copy{0};
     static std::atomic<uint64_t> calls{0};
     const uint64_t call = ++calls;
     ParallelFor(0, chunks, t, [&](int c) {
       thread_local uint64_t copy_call = 0;
       thread_local int copy_slot = 0;
-      if (copy_call != call) {
+      if (own_copies && copy_call != call) {
         copy_call = call;
         copy_slot = next_copy.fetch_add(1);
         copies[static_cast<size_t>(copy_slot)] = match_internal::PackRows(train, kernel.lanes, train.rows);
       }
       PackedTrain mine = pt;
-      mine.data = copies[static_cast<size_t>(copy_slot)].data();
+      mine.data = copies[own_copies ? static_cast<size_t>(copy_slot) : 0].data();
       const int q0 = starts[static_cast<size_t>(c)];
       const int q1 = starts[static_cast<size_t>(c) + 1];
       // Each chunk packs its own queries (zero rows up to a multiple of 8).

@@ -170,6 +170,21 @@ TEST(KnnMatchHamming, LargerSetsWithNearDuplicatesMatchNaive) {
   }
 }
 
+// A train set over 1 MiB packed is shared by the threads, a smaller one
+// copied per thread: both paths against the naive reference.
+TEST(KnnMatchHamming, TrainSetsAboveAndBelowTheCopyLimitMatchNaive) {
+  for (const int rows : {3000, 40000}) {
+    const cv::Mat t = RandomBinary(rows, 32, 7 + rows);
+    cv::Mat q = FlipBits(t.rowRange(10, 90), 2, 11);
+    const Knn want = match_internal::NaiveKnnMatch(q, t, cv::NORM_HAMMING, 2);
+    for (const int threads : {1, 2, 3}) {
+      Knn got;
+      KnnMatchHamming(q, t, 2, threads, HammingKernel::kAuto, &got);
+      ASSERT_TRUE(SameKnn(got, want)) << rows << " rows, " << threads << " threads";
+    }
+  }
+}
+
 TEST(KnnMatchHamming, ExtremeDistancesAndWideRows) {
   for (const int bytes : {32, 64, 4096}) {
     cv::Mat t(3, bytes, CV_8UC1, cv::Scalar(0));

@@ -3,7 +3,7 @@
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 lowvis_add_library(lowvis_train
   SOURCES patch_mining.cc patch_eval.cc trainers.cc
-  DEPS lowvis_learned lowvis_features lowvis_eval lowvis_core Eigen3::Eigen)
+  DEPS lowvis_learned lowvis_features lowvis_match lowvis_eval lowvis_core Eigen3::Eigen)
 
 # Mines YorkUrban patches (skips without the data).
 lowvis_add_test(lowvis_train_test

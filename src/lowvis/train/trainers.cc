@@ -18,6 +18,7 @@
 #include "lowvis/core/timer.h"
 #include "lowvis/features/learned/box_descriptor.h"
 #include "lowvis/features/learned/hashsift.h"
+#include "lowvis/match/hamming.h"
 
 namespace lowvis {
 
@@ -199,12 +200,15 @@ void AddBit(const PatchSet& train, const BoxFeature& f, int bit, int threads, cv
   });
 }
 
+// Hamming distance between the code rows i and j (the dispatched kernel of
+// lowvis/match/hamming.h; codes have bits/8 bytes = whole 64-bit words).
 int CodeHamming(const cv::Mat& codes, int i, int j) {
-  const uint64_t* a = codes.ptr<uint64_t>(i);
-  const uint64_t* b = codes.ptr<uint64_t>(j);
-  int d = 0;
-  for (int k = 0; k < codes.cols / 8; ++k) d += __builtin_popcountll(a[k] ^ b[k]);
-  return d;
+  const int words = codes.cols / 8;
+  const auto* rows = reinterpret_cast<const uint64_t*>(codes.data);
+  const auto id = static_cast<uint32_t>(j);
+  uint32_t d = 0;
+  HammingGather(rows, words, &id, 1, rows + static_cast<size_t>(i) * static_cast<size_t>(words), &d);
+  return static_cast<int>(d);
 }
 
 // The best threshold of one candidate from its score differences per

@@ -88,6 +88,13 @@ LOWVIS_AVX2_CLONES void ComputeGradients(const cv::Mat& gray, int gradient_thres
 
 namespace {
 
+// IsVerticalEdge() in int16 lanes, branch-free, for the vectorised scans.
+inline bool VerticalEdge16(int16_t ex, int16_t ey) {
+  const int16_t ax = ex < 0 ? static_cast<int16_t>(-ex) : ex;
+  const int16_t ay = ey < 0 ? static_cast<int16_t>(-ey) : ey;
+  return (ax > ay) | ((ax == ay) & ((ex ^ ey) >= 0));
+}
+
 // The smallest value >= lo congruent to phase modulo m.
 inline int FirstOnGrid(int lo, int phase, int m) {
   const int r = ((lo - phase) % m + m) % m;
@@ -135,10 +142,7 @@ LOWVIS_AVX2_CLONES void FindAnchors(const GradientPlanes& planes,
 #endif
         for (int x = 1; x < w - 1; ++x) {
           const int16_t v = gc[x];
-          const int16_t ex = ddx[x], ey = ddy[x];
-          const int16_t ax = ex < 0 ? static_cast<int16_t>(-ex) : ex;
-          const int16_t ay = ey < 0 ? static_cast<int16_t>(-ey) : ey;
-          const bool vertical_edge = (ax > ay) | ((ax == ay) & ((ex ^ ey) >= 0));
+          const bool vertical_edge = VerticalEdge16(ddx[x], ddy[x]);
           const auto da = static_cast<int16_t>(v - gu[x]), db = static_cast<int16_t>(v - gd[x]);
           f[x] = static_cast<uint8_t>((v > 0) & (da >= t) & (db >= t) & !vertical_edge);
         }
@@ -155,11 +159,7 @@ LOWVIS_AVX2_CLONES void FindAnchors(const GradientPlanes& planes,
       for (int x = 1; x < w - 1; ++x) {
         const int16_t v = gc[x];
         const int16_t l = gc[x - 1], r = gc[x + 1], u = gu[x], d = gd[x];
-        const int16_t ex = ddx[x], ey = ddy[x];
-        const int16_t ax = ex < 0 ? static_cast<int16_t>(-ex) : ex;
-        const int16_t ay = ey < 0 ? static_cast<int16_t>(-ey) : ey;
-        // IsVerticalEdge(), written branch-free.
-        const bool vertical_edge = (ax > ay) | ((ax == ay) & ((ex ^ ey) >= 0));
+        const bool vertical_edge = VerticalEdge16(ddx[x], ddy[x]);
         const int16_t a = vertical_edge ? l : u;
         const int16_t b = vertical_edge ? r : d;
         const auto da = static_cast<int16_t>(v - a), db = static_cast<int16_t>(v - b);
