@@ -10,6 +10,8 @@
 # Rebuild afterwards: the tables are compiled into lowvis_learned.
 #   LOWVIS=path/to/lowvis  LOWVIS_DATA=../shared/data  THREADS=2  SEED=1
 #   OPENCV_DATA=/usr/share/doc/opencv-doc/examples/data (skipped if missing)
+#   METHODS="beblid bad hashsift" (a subset retrains only those tables; the
+#   others stay as the last run of this script left them)
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 cd "$ROOT"
@@ -18,6 +20,7 @@ DATA=${LOWVIS_DATA:-../shared/data}
 OPENCV_DATA=${OPENCV_DATA:-/usr/share/doc/opencv-doc/examples/data}
 THREADS=${THREADS:-2}
 SEED=${SEED:-1}
+METHODS=${METHODS:-beblid bad hashsift}
 OUT=data/descriptors
 mkdir -p "$OUT"
 # Natural photographs only (no charts, logos, text or chessboards); one image
@@ -34,14 +37,24 @@ fi
 # sequences plus an affine tilt up to 1.5 (48 degrees out of plane).
 common=(--images "${images[@]}" --seed "$SEED" --threads "$THREADS" --holdout-every 5
         --views 4 --tilt 1.5 --manifest "$OUT/MANIFEST.json" --force --quiet)
+want() { [[ " $METHODS " == *" $1 "* ]]; }
 for bits in 256 512; do
-  # BEBLID: half of the negatives re-mined as the hardest of 256 every 16
-  # bits; shared weight 5.12 / bits; 300 random point pairs per bit.
+  # BEBLID: each weak learner chosen by Youden's index (TPR - FPR with the
+  # weights normalised per class: the thesis's criterion; held-out matching
+  # mAP 0.79 -> 0.92 at 256 bits against the weighted accuracy); half of the
+  # negatives re-mined as the hardest of 256 every 16 bits; shared weight
+  # 5.12 / bits; 300 random point pairs per bit.
   gamma=$(awk "BEGIN { print 5.12 / $bits }")
-  nice "$LOWVIS" train beblid --bits "$bits" --out "$OUT/beblid-$bits.txt" "${common[@]}" \
-    --hard-negatives 0.5 --remine-every 16 --gamma "$gamma" --candidates 300 --pairs 20000
+  if want beblid; then
+    nice "$LOWVIS" train beblid --bits "$bits" --out "$OUT/beblid-$bits.txt" "${common[@]}" \
+      --youden --hard-negatives 0.5 --remine-every 16 --gamma "$gamma" --candidates 300 --pairs 20000
+  fi
   # BAD: 10 K triplets per bit, hardest of 256 negatives, anchor swap.
-  nice "$LOWVIS" train bad --bits "$bits" --out "$OUT/bad-$bits.txt" "${common[@]}" --candidates 300
-  nice "$LOWVIS" train hashsift --bits "$bits" --out "$OUT/hashsift-$bits.txt" "${common[@]}"
+  if want bad; then
+    nice "$LOWVIS" train bad --bits "$bits" --out "$OUT/bad-$bits.txt" "${common[@]}" --candidates 300
+  fi
+  if want hashsift; then
+    nice "$LOWVIS" train hashsift --bits "$bits" --out "$OUT/hashsift-$bits.txt" "${common[@]}"
+  fi
 done
 echo "Tables in $OUT; rebuild to embed them."

@@ -44,6 +44,7 @@ struct TrainArgs {
   double hard_negatives = 0;
   int remine_every = 16;
   double positive_weight = 0.5;
+  bool youden = false;
   double tilt = 1.0;
   double perspective = 0.35;
   double rotation = 30;
@@ -65,6 +66,7 @@ std::string Command(const TrainArgs& a) {
   if (a.rotation != 30) c += " --rotation " + Num(a.rotation);
   if (a.candidates > 0) c += " --candidates " + std::to_string(a.candidates);
   if (a.method == "beblid" && a.positive_weight != 0.5) c += " --positive-weight " + Num(a.positive_weight);
+  if (a.method == "beblid" && a.youden) c += " --youden";
   if (a.method == "beblid" && a.hard_negatives > 0) {
     c += " --hard-negatives " + Num(a.hard_negatives) + " --remine-every " + std::to_string(a.remine_every);
   }
@@ -133,6 +135,7 @@ int RunTrain(const TrainArgs& a) {
   o.hard_negatives = a.hard_negatives;
   o.remine_every = a.remine_every;
   o.positive_weight = a.positive_weight;
+  o.youden = a.youden;
   o.steps = a.steps;
   TrainingLog log;
   std::string text;
@@ -242,6 +245,9 @@ void AddTrainCommand(CLI::App& app, Action* action) {
                   "paper's matching models)")
       ->check(CLI::Range(0.01, 0.99))
       ->capture_default_str();
+  cmd->add_flag("--youden", a->youden,
+               "BEBLID: select each weak learner by Youden's index (TPR - FPR with the weights normalised "
+               "per class) instead of the weighted accuracy");
   cmd->add_option("--remine-every", a->remine_every, "BEBLID: bits between re-minings of the hard negatives")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();

@@ -124,6 +124,32 @@ TEST(Training, BeblidWithHardNegativesIsDeterministicAndSeparatesHeldOut) {
   EXPECT_GT(log1.validation.back().second.verification_ap, 0.5) << "chance is 1/6";
 }
 
+TEST(Training, BeblidYoudenSelectionIgnoresTheClassShareOfTheWeight) {
+  std::vector<std::string> train, held;
+  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  const PatchSet tr = MinePatches(train, 3, SmallMining(2));
+  const PatchSet va = MinePatches(held, 4, SmallMining(2));
+  // Youden's index normalises each class's weights, and the AdaBoost updates
+  // scale pairs independently of their class's total, so the initial share
+  // of the weight on the positives changes nothing; the weighted accuracy
+  // selects differently.
+  auto first_features = [&](bool youden, double positive_weight, TrainingLog* log) {
+    TrainingOptions o = SmallTraining(2);
+    o.youden = youden;
+    o.positive_weight = positive_weight;
+    TrainingLog unused;
+    const BoxTable t = TrainBeblid(tr, log != nullptr ? &va : nullptr, o, log != nullptr ? log : &unused);
+    return std::vector<BoxFeature>(t.features.begin(), t.features.begin() + 16);
+  };
+  TrainingLog log;
+  const std::vector<BoxFeature> y5 = first_features(true, 0.5, &log);
+  const std::vector<BoxFeature> y2 = first_features(true, 0.2, nullptr);
+  for (size_t k = 0; k < y5.size(); ++k) EXPECT_TRUE(y5[k] == y2[k]) << "feature " << k;
+  EXPECT_FALSE(first_features(false, 0.5, nullptr) == first_features(false, 0.2, nullptr));
+  EXPECT_LT(log.validation.back().second.fpr95, 0.5);
+  EXPECT_GT(log.validation.back().second.verification_ap, 0.5) << "chance is 1/6";
+}
+
 TEST(Training, HashSiftLossDecreasesAndSeparatesHeldOut) {
   std::vector<std::string> train, held;
   if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";

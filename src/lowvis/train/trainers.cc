@@ -376,13 +376,22 @@ BoxTable TrainBeblid(const PatchSet& train, const PatchSet* validation, const Tr
     const int n = static_cast<int>(idx.size());
     std::vector<double> best_score(cands.size(), -1e300);
     std::vector<int> best_t(cands.size(), 0);
+    // Youden's index: each class's weights scaled to sum 1, so the score is
+    // TPR - FPR + constant whatever share of the weight a class has drifted to.
+    double class_scale[2] = {1.0, 1.0};  // [negatives, positives]
+    if (o.youden) {
+      double sum[2] = {0.0, 0.0};
+      for (int i = 0; i < np; ++i) sum[pairs.label[static_cast<size_t>(i)] > 0] += w[static_cast<size_t>(i)];
+      for (int k = 0; k < 2; ++k) class_scale[k] = sum[k] > 0 ? 1.0 / sum[k] : 0.0;
+    }
     ParallelFor(0, static_cast<int>(cands.size()), o.threads, [&](int c) {
       std::vector<double> diff(kBins + 1, 0.0);
       const int16_t* r = resp.data() + static_cast<size_t>(c) * n;
       double base = 0;
       for (int i = 0; i < np; ++i) {
         const int qa = r[pa[static_cast<size_t>(i)]], qb = r[pb[static_cast<size_t>(i)]];
-        const double wl = w[static_cast<size_t>(i)] * pairs.label[static_cast<size_t>(i)];
+        const int l = pairs.label[static_cast<size_t>(i)];
+        const double wl = w[static_cast<size_t>(i)] * l * class_scale[l > 0];
         base += wl;
         diff[static_cast<size_t>(std::min(qa, qb) + kOff)] -= 2 * wl;
         diff[static_cast<size_t>(std::max(qa, qb) + kOff)] += 2 * wl;

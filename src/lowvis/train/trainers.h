@@ -47,6 +47,9 @@ struct TrainingOptions {
   double positive_weight = 0.5;  // BEBLID: share of the initial weight on the positives (0.5 = class
                                 // balance; the paper's matching "-M" models: 20 % positives, uniform)
   int remine_every = 16;        // BEBLID: bits between re-minings of the hard negatives
+  bool youden = false;          // BEBLID: select the weak learner by Youden's index (TPR - FPR
+                                // under the weights normalised per class) instead of the
+                                // weighted accuracy over both classes
   int triplets = 10000;         // BAD: triplets per iteration
   int negative_candidates = 256;  // BAD/HashSIFT: hard-negative pool per triplet
   double lr = 0.04;             // BAD: softplus slope; HashSIFT: Adam step
