@@ -43,11 +43,12 @@ for bits in 256 512; do
   # weights normalised per class: the thesis's criterion; held-out matching
   # mAP 0.79 -> 0.92 at 256 bits against the weighted accuracy); half of the
   # negatives re-mined as the hardest of 256 every 16 bits; shared weight
-  # 5.12 / bits; 300 random point pairs per bit.
+  # 5.12 / bits; 1000 random point pairs (x 7 box sizes) per bit (300 gave
+  # held-out matching mAP 0.921 at 256 bits, 1000 gives 0.926).
   gamma=$(awk "BEGIN { print 5.12 / $bits }")
   if want beblid; then
     nice "$LOWVIS" train beblid --bits "$bits" --out "$OUT/beblid-$bits.txt" "${common[@]}" \
-      --youden --hard-negatives 0.5 --remine-every 16 --gamma "$gamma" --candidates 300 --pairs 20000
+      --youden --hard-negatives 0.5 --remine-every 16 --gamma "$gamma" --candidates 1000 --pairs 20000
   fi
   # BAD: 10 K triplets per bit, hardest of 256 negatives, anchor swap.
   if want bad; then
