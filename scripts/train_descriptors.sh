@@ -10,8 +10,8 @@
 # Rebuild afterwards: the tables are compiled into lowvis_learned.
 #   LOWVIS=path/to/lowvis  LOWVIS_DATA=../shared/data  THREADS=2  SEED=1
 #   OPENCV_DATA=/usr/share/doc/opencv-doc/examples/data (skipped if missing)
-#   METHODS="beblid bad hashsift" (a subset retrains only those tables; the
-#   others stay as the last run of this script left them)
+#   METHODS="beblid bad hashsift"  BITS="256 512" (a subset retrains only
+#   those tables; the others stay as the last run of this script left them)
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 cd "$ROOT"
@@ -21,6 +21,7 @@ OPENCV_DATA=${OPENCV_DATA:-/usr/share/doc/opencv-doc/examples/data}
 THREADS=${THREADS:-2}
 SEED=${SEED:-1}
 METHODS=${METHODS:-beblid bad hashsift}
+BITS=${BITS:-256 512}
 OUT=data/descriptors
 mkdir -p "$OUT"
 # Natural photographs only (no charts, logos, text or chessboards); one image
@@ -38,7 +39,7 @@ fi
 common=(--images "${images[@]}" --seed "$SEED" --threads "$THREADS" --holdout-every 5
         --views 4 --tilt 1.5 --manifest "$OUT/MANIFEST.json" --force --quiet)
 want() { [[ " $METHODS " == *" $1 "* ]]; }
-for bits in 256 512; do
+for bits in $BITS; do
   # BEBLID: each weak learner chosen by Youden's index (TPR - FPR with the
   # weights normalised per class: the thesis's criterion; held-out matching
   # mAP 0.79 -> 0.92 at 256 bits against the weighted accuracy); half of the
@@ -50,9 +51,14 @@ for bits in 256 512; do
     nice "$LOWVIS" train beblid --bits "$bits" --out "$OUT/beblid-$bits.txt" "${common[@]}" \
       --youden --hard-negatives 0.5 --remine-every 16 --gamma "$gamma" --candidates 1000 --pairs 20000
   fi
-  # BAD: 10 K triplets per bit, hardest of 256 negatives, anchor swap.
+  # BAD: hardest of 256 negatives, anchor swap; 20 K triplets per bit at 256
+  # bits and 10 K at 512, as the names of the authors' result files say
+  # (Aug_20K_..._256, Aug_10K_..._512; 10 K at 256 bits gave held-out matching
+  # mAP 0.922, 20 K gives 0.926).
   if want bad; then
-    nice "$LOWVIS" train bad --bits "$bits" --out "$OUT/bad-$bits.txt" "${common[@]}" --candidates 300
+    triplets=$([ "$bits" = 256 ] && echo 20000 || echo 10000)
+    nice "$LOWVIS" train bad --bits "$bits" --out "$OUT/bad-$bits.txt" "${common[@]}" --candidates 300 \
+      --pairs "$triplets"
   fi
   if want hashsift; then
     nice "$LOWVIS" train hashsift --bits "$bits" --out "$OUT/hashsift-$bits.txt" "${common[@]}"
