@@ -22,6 +22,12 @@ THREADS=${THREADS:-2}
 SEED=${SEED:-1}
 METHODS=${METHODS:-beblid bad hashsift}
 BITS=${BITS:-256 512}
+for m in $METHODS; do
+  case "$m" in beblid|bad|hashsift) ;; *) echo "train_descriptors.sh: METHODS: expected beblid, bad or hashsift, got '$m'" >&2; exit 2 ;; esac
+done
+for b in $BITS; do
+  case "$b" in 256|512) ;; *) echo "train_descriptors.sh: BITS: expected 256 or 512, got '$b'" >&2; exit 2 ;; esac
+done
 OUT=data/descriptors
 mkdir -p "$OUT"
 # Natural photographs only (no charts, logos, text or chessboards); one image

@@ -365,6 +365,7 @@ BoxTable TrainBeblid(const PatchSet& train, const PatchSet* validation, const Tr
   if (validation) val_pairs = ValidationPairs(*validation, o.seed + 7);
   std::vector<BoxFeature> selected;
   std::vector<int16_t> resp;
+  std::vector<double> signed_w(static_cast<size_t>(np));  // w_i l_i x the class scale
   Progress progress(o.progress, "beblid-" + std::to_string(o.bits), o.bits);
   std::string note;
   double log_z = 0;  // log of sum_i w0_i exp(-gamma l_i m_i) after re-mining
@@ -384,14 +385,18 @@ BoxTable TrainBeblid(const PatchSet& train, const PatchSet* validation, const Tr
       for (int i = 0; i < np; ++i) sum[pairs.label[static_cast<size_t>(i)] > 0] += w[static_cast<size_t>(i)];
       for (int k = 0; k < 2; ++k) class_scale[k] = sum[k] > 0 ? 1.0 / sum[k] : 0.0;
     }
+    // The signed, scaled pair weights, formed once per bit for every candidate.
+    for (int i = 0; i < np; ++i) {
+      const int l = pairs.label[static_cast<size_t>(i)];
+      signed_w[static_cast<size_t>(i)] = w[static_cast<size_t>(i)] * l * class_scale[l > 0];
+    }
     ParallelFor(0, static_cast<int>(cands.size()), o.threads, [&](int c) {
       std::vector<double> diff(kBins + 1, 0.0);
       const int16_t* r = resp.data() + static_cast<size_t>(c) * n;
       double base = 0;
       for (int i = 0; i < np; ++i) {
         const int qa = r[pa[static_cast<size_t>(i)]], qb = r[pb[static_cast<size_t>(i)]];
-        const int l = pairs.label[static_cast<size_t>(i)];
-        const double wl = w[static_cast<size_t>(i)] * l * class_scale[l > 0];
+        const double wl = signed_w[static_cast<size_t>(i)];
         base += wl;
         diff[static_cast<size_t>(std::min(qa, qb) + kOff)] -= 2 * wl;
         diff[static_cast<size_t>(std::max(qa, qb) + kOff)] += 2 * wl;
