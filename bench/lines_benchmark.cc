@@ -39,6 +39,18 @@ void BM_SobelGradients(benchmark::State& state) {
 }
 BENCHMARK(BM_SobelGradients)->Unit(benchmark::kMicrosecond);
 
+// ELSED's default path: the 5x5 blur and the gradients fused in one pass
+// (compare with BM_GaussianBlur5x5 + BM_SobelGradients).
+void BM_FusedBlurGradients(benchmark::State& state) {
+  lowvis::internal::GradientPlanes planes;
+  lowvis::internal::BlurRows scratch;
+  for (auto _ : state) {
+    lowvis::internal::ComputeBlurredGradients(TestImage(), 30, &scratch, &planes);
+    benchmark::DoNotOptimize(planes.g.data());
+  }
+}
+BENCHMARK(BM_FusedBlurGradients)->Unit(benchmark::kMicrosecond);
+
 void BM_OpenCvSobelPair(benchmark::State& state) {
   cv::Mat blurred, dx, dy;
   cv::GaussianBlur(TestImage(), blurred, cv::Size(5, 5), 1.0, 1.0, cv::BORDER_REPLICATE);

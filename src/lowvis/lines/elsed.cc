@@ -83,6 +83,12 @@ ElsedOptions ElsedNoJumpsOptions() {
 
 namespace {
 
+#if defined(__GNUC__)
+#define LOWVIS_ELSED_INLINE inline __attribute__((always_inline))
+#else
+#define LOWVIS_ELSED_INLINE inline
+#endif
+
 enum Dir : uint8_t { kRight = 0, kLeft = 1, kDown = 2, kUp = 3 };
 inline Dir Opposite(Dir d) { return static_cast<Dir>(d ^ 1); }
 
@@ -91,6 +97,9 @@ constexpr uint8_t kFree = 0;     // not drawn
 constexpr uint8_t kEdge = 1;     // drawn, not a segment inlier
 constexpr uint8_t kSegment = 2;  // segment inlier
 constexpr uint8_t kProbe = 3;    // temporarily held while a jump is tested
+constexpr uint8_t kBorder = 4;   // the image's outer 1-pixel frame: never drawn
+// Free for the side choice of Step(): the frame counts as undrawn there.
+inline bool Undrawn(uint8_t m) { return (m & 3) == 0; }
 
 struct Px {
   int32_t x, y;
@@ -241,6 +250,7 @@ struct ElsedDetector::Impl {
 
   // Working buffers, reused across calls.
   cv::Mat blurred;
+  internal::BlurRows blur_rows;
   internal::GradientPlanes grad;
   std::vector<uint8_t> marks;
   std::vector<int32_t> anchors;
@@ -259,7 +269,7 @@ struct ElsedDetector::Impl {
   bool Step(int* x, int* y, Dir* dir, StopReason* reason) const {
     const int16_t* g = grad.g.data();
     const int i = Index(*x, *y);
-    const bool vertical_edge = internal::IsVerticalEdge(grad.dx[i], grad.dy[i]);
+    const bool vertical_edge = grad.vertical[i] != 0;
     Dir d = *dir;
     // When the edge orientation turns, take the side whose three pixels ahead
     // hold the strongest undrawn one, so a thick diagonal ridge is not walked
@@ -270,7 +280,7 @@ struct ElsedDetector::Impl {
       int best = -1;
       for (int k = -1; k <= 1; ++k) {
         const int j = j0 + k * step;
-        if (marks[j] == kFree && g[j] > best) best = g[j];
+        if (Undrawn(marks[j]) && g[j] > best) best = g[j];
       }
       return best;
     };
@@ -319,16 +329,19 @@ struct ElsedDetector::Impl {
       nx = bx;
       ny = by;
     }
-    if (nx < 1 || ny < 1 || nx > w - 2 || ny > h - 2) {
+    // The frame's marks stand for the test nx < 1 || ny < 1 || nx > w-2 ||
+    // ny > h-2, in the same order of stop reasons.
+    const int j = Index(nx, ny);
+    const uint8_t m = marks[j];
+    if (m == kBorder) {
       *reason = StopReason::kBorder;
       return false;
     }
-    const int j = Index(nx, ny);
     if (g[j] == 0) {
       *reason = StopReason::kZeroGradient;
       return false;
     }
-    if (marks[j] != kFree) {
+    if (m != kFree) {
       *reason = StopReason::kCollision;
       return false;
     }
@@ -351,7 +364,7 @@ struct ElsedDetector::Impl {
 
   // Feeds a drawn pixel to the grower. Returns false when the segment must stop
   // (more than max_consecutive_outliers consecutive outliers).
-  bool Add(Grower& gr, const Px& p) {
+  LOWVIS_ELSED_INLINE bool Add(Grower& gr, const Px& p) {
     if (!gr.has_line) {
       gr.window.push_back(p);
       gr.fit.Add(p.x, p.y);
@@ -729,7 +742,7 @@ struct ElsedDetector::Impl {
     const int ax = a % w, ay = a / w;
     // The first direction follows the tangent (-dy, dx) (gradient turned by
     // 90 degrees) along the edge's axis, a choice that rotates with the image.
-    const bool vertical_edge = internal::IsVerticalEdge(grad.dx[a], grad.dy[a]);
+    const bool vertical_edge = grad.vertical[a] != 0;
     const Dir d1 = vertical_edge ? (grad.dx[a] > 0 ? kDown : kUp) : (grad.dy[a] > 0 ? kLeft : kRight);
     Grower& gr = grower;
     marks[a] = kEdge;
@@ -772,18 +785,28 @@ struct ElsedDetector::Impl {
     w = gray.cols;
     h = gray.rows;
     if (w < 3 || h < 3) return;
-    const cv::Mat* src = &gray;
-    if (opt.gaussian_ksize > 2) {
+    if (opt.gaussian_ksize == 5 && opt.gaussian_sigma == 1.0) {
+      // The published defaults: blur and gradients fused, bit for bit the
+      // general path below.
+      internal::ComputeBlurredGradients(gray, opt.gradient_threshold, &blur_rows, &grad);
+    } else if (opt.gaussian_ksize > 2) {
       cv::GaussianBlur(gray,
                        blurred,
                        cv::Size(opt.gaussian_ksize, opt.gaussian_ksize),
                        opt.gaussian_sigma,
                        opt.gaussian_sigma,
                        cv::BORDER_REPLICATE | cv::BORDER_ISOLATED);
-      src = &blurred;
+      internal::ComputeGradients(blurred, opt.gradient_threshold, &grad);
+    } else {
+      internal::ComputeGradients(gray, opt.gradient_threshold, &grad);
     }
-    internal::ComputeGradients(*src, opt.gradient_threshold, &grad);
     marks.assign(static_cast<size_t>(w) * static_cast<size_t>(h), kFree);
+    std::fill_n(marks.begin(), w, kBorder);
+    std::fill_n(marks.end() - w, w, kBorder);
+    for (int y = 1; y < h - 1; ++y) {
+      marks[static_cast<size_t>(Index(0, y))] = kBorder;
+      marks[static_cast<size_t>(Index(w - 1, y))] = kBorder;
+    }
     anchors.clear();
     internal::FindAnchors(grad, opt.anchor_threshold, opt.scan_interval, &anchor_flags, &anchors);
     // Strongest anchors first (as in Edge Drawing), with a rotation-invariant

@@ -22,6 +22,7 @@ void GradientPlanes::Resize(int w, int h) {
   dx.resize(n);
   dy.resize(n);
   g.resize(n);
+  vertical.resize(n);
 }
 
 namespace {
@@ -35,7 +36,8 @@ inline void GradientRow(const uint8_t* __restrict r0,
                         int16_t threshold,
                         int16_t* __restrict dx,
                         int16_t* __restrict dy,
-                        int16_t* __restrict g) {
+                        int16_t* __restrict g,
+                        uint8_t* __restrict vertical) {
   auto at = [w](const uint8_t* r, int x) -> int { return r[std::clamp(x, 0, w - 1)]; };
   auto border = [&](int x) {
     const int gx = (at(r0, x + 1) - at(r0, x - 1)) + 2 * (at(r1, x + 1) - at(r1, x - 1)) +
@@ -46,6 +48,7 @@ inline void GradientRow(const uint8_t* __restrict r0,
     dx[x] = static_cast<int16_t>(gx);
     dy[x] = static_cast<int16_t>(gy);
     g[x] = static_cast<int16_t>(m >= threshold ? m : 0);
+    vertical[x] = static_cast<uint8_t>(IsVerticalEdge(gx, gy));
   };
   border(0);
   if (w == 1) return;
@@ -65,6 +68,8 @@ inline void GradientRow(const uint8_t* __restrict r0,
     dx[x] = gx;
     dy[x] = gy;
     g[x] = m >= threshold ? m : static_cast<int16_t>(0);
+    // IsVerticalEdge in int16 lanes.
+    vertical[x] = static_cast<uint8_t>((ax > ay) | ((ax == ay) & ((gx ^ gy) >= 0)));
   }
   border(w - 1);
 }
@@ -81,19 +86,81 @@ LOWVIS_AVX2_CLONES void ComputeGradients(const cv::Mat& gray, int gradient_thres
     const auto* r1 = gray.ptr<uint8_t>(y);
     const auto* r2 = gray.ptr<uint8_t>(std::min(y + 1, h - 1));
     const size_t off = static_cast<size_t>(y) * static_cast<size_t>(w);
-    GradientRow(
-        r0, r1, r2, w, threshold, planes->dx.data() + off, planes->dy.data() + off, planes->g.data() + off);
+    GradientRow(r0, r1, r2, w, threshold, planes->dx.data() + off, planes->dy.data() + off, planes->g.data() + off,
+                planes->vertical.data() + off);
   }
 }
 
 namespace {
 
-// IsVerticalEdge() in int16 lanes, branch-free, for the vectorised scans.
-inline bool VerticalEdge16(int16_t ex, int16_t ey) {
-  const int16_t ax = ex < 0 ? static_cast<int16_t>(-ex) : ex;
-  const int16_t ay = ey < 0 ? static_cast<int16_t>(-ey) : ey;
-  return (ax > ay) | ((ax == ay) & ((ex ^ ey) >= 0));
+// The vertical 5-tap pass of one blurred row: sums of 8-bit pixels times the
+// kernel [14 62 104 62 14], at most 255 * 256, so exact in 16 bits.
+inline void BlurColumns(const uint8_t* __restrict r0,
+                        const uint8_t* __restrict r1,
+                        const uint8_t* __restrict r2,
+                        const uint8_t* __restrict r3,
+                        const uint8_t* __restrict r4,
+                        int w,
+                        uint16_t* __restrict v) {
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC ivdep
+#endif
+  for (int x = 0; x < w; ++x) {
+    v[x] = static_cast<uint16_t>(14 * (r0[x] + r4[x]) + 62 * (r1[x] + r3[x]) + 104 * r2[x]);
+  }
 }
+
+// The horizontal pass over the column sums (v[-2..w+1], border entries
+// replicated), rounded half up to 8 bits, in 16-bit lanes: with the sum
+// s = sum k v = 256 q + r, where q = sum k (v >> 8) and r = sum k (v & 255)
+// are each at most 255 * 256, (s + 32768) >> 16 = (q + 128 + (r >> 8)) >> 8,
+// and q + (r >> 8) <= s / 256 <= 255 * 256.
+inline void BlurRow(const uint16_t* __restrict v, int w, uint8_t* __restrict out) {
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC ivdep
+#endif
+  for (int x = 0; x < w; ++x) {
+    const uint16_t a = v[x - 2], b = v[x - 1], c = v[x], d = v[x + 1], e = v[x + 2];
+    const auto q = static_cast<uint16_t>(14 * ((a >> 8) + (e >> 8)) + 62 * ((b >> 8) + (d >> 8)) + 104 * (c >> 8));
+    const auto r = static_cast<uint16_t>(14 * ((a & 255) + (e & 255)) + 62 * ((b & 255) + (d & 255)) +
+                                         104 * (c & 255));
+    out[x] = static_cast<uint8_t>(static_cast<uint16_t>(q + 128 + (r >> 8)) >> 8);
+  }
+}
+
+}  // namespace
+
+LOWVIS_AVX2_CLONES void ComputeBlurredGradients(const cv::Mat& gray, int gradient_threshold, BlurRows* scratch,
+                                                GradientPlanes* planes) {
+  const int w = gray.cols;
+  const int h = gray.rows;
+  planes->Resize(w, h);
+  const auto threshold = static_cast<int16_t>(std::clamp(gradient_threshold, 0, 32767));
+  scratch->columns.resize(static_cast<size_t>(w) + 4);
+  scratch->rows.resize(3 * static_cast<size_t>(w));
+  uint16_t* v = scratch->columns.data() + 2;
+  auto source = [&](int y) { return gray.ptr<uint8_t>(std::clamp(y, 0, h - 1)); };
+  auto ring = [&](int y) { return scratch->rows.data() + static_cast<size_t>(y % 3) * static_cast<size_t>(w); };
+  auto blur = [&](int y) {  // blurred row y into its ring slot
+    BlurColumns(source(y - 2), source(y - 1), source(y), source(y + 1), source(y + 2), w, v);
+    v[-2] = v[-1] = v[0];
+    v[w] = v[w + 1] = v[w - 1];
+    BlurRow(v, w, ring(y));
+  };
+  blur(0);
+  if (h > 1) blur(1);
+  for (int y = 0; y < h; ++y) {
+    if (y + 1 < h && y >= 1) blur(y + 1);  // rows 0 and 1 are made above
+    const uint8_t* r0 = ring(std::max(y - 1, 0));
+    const uint8_t* r1 = ring(y);
+    const uint8_t* r2 = ring(std::min(y + 1, h - 1));
+    const size_t off = static_cast<size_t>(y) * static_cast<size_t>(w);
+    GradientRow(r0, r1, r2, w, threshold, planes->dx.data() + off, planes->dy.data() + off, planes->g.data() + off,
+                planes->vertical.data() + off);
+  }
+}
+
+namespace {
 
 // The smallest value >= lo congruent to phase modulo m.
 inline int FirstOnGrid(int lo, int phase, int m) {
@@ -119,8 +186,7 @@ LOWVIS_AVX2_CLONES void FindAnchors(const GradientPlanes& planes,
   const int px = ((w - 1) / 2) % m, py = ((h - 1) / 2) % m;
   const int x_first = FirstOnGrid(1, px, m);
   const int16_t* g = planes.g.data();
-  const int16_t* dx = planes.dx.data();
-  const int16_t* dy = planes.dy.data();
+  const uint8_t* vertical = planes.vertical.data();
   std::vector<uint8_t>& flags = *row_flags;
   flags.resize(static_cast<size_t>(w));
   uint8_t* f = flags.data();
@@ -131,8 +197,7 @@ LOWVIS_AVX2_CLONES void FindAnchors(const GradientPlanes& planes,
       const int16_t* gc = g + row;
       const int16_t* gu = gc - w;
       const int16_t* gd = gc + w;
-      const int16_t* ddx = dx + row;
-      const int16_t* ddy = dy + row;
+      const uint8_t* vert = vertical + row;
       if ((y - py) % m != 0) {
         // Off the grid rows only horizontal-edge anchors at the grid columns
         // count: a reduced branch-free pass over the row (vectorised; cheaper
@@ -142,7 +207,7 @@ LOWVIS_AVX2_CLONES void FindAnchors(const GradientPlanes& planes,
 #endif
         for (int x = 1; x < w - 1; ++x) {
           const int16_t v = gc[x];
-          const bool vertical_edge = VerticalEdge16(ddx[x], ddy[x]);
+          const bool vertical_edge = vert[x] != 0;
           const auto da = static_cast<int16_t>(v - gu[x]), db = static_cast<int16_t>(v - gd[x]);
           f[x] = static_cast<uint8_t>((v > 0) & (da >= t) & (db >= t) & !vertical_edge);
         }
@@ -159,7 +224,7 @@ LOWVIS_AVX2_CLONES void FindAnchors(const GradientPlanes& planes,
       for (int x = 1; x < w - 1; ++x) {
         const int16_t v = gc[x];
         const int16_t l = gc[x - 1], r = gc[x + 1], u = gu[x], d = gd[x];
-        const bool vertical_edge = VerticalEdge16(ddx[x], ddy[x]);
+        const bool vertical_edge = vert[x] != 0;
         const int16_t a = vertical_edge ? l : u;
         const int16_t b = vertical_edge ? r : d;
         const auto da = static_cast<int16_t>(v - a), db = static_cast<int16_t>(v - b);

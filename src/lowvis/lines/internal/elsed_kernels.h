@@ -14,14 +14,31 @@ struct GradientPlanes {
   std::vector<int16_t> dx;  // 3x3 Sobel x derivative (replicated border)
   std::vector<int16_t> dy;  // 3x3 Sobel y derivative (replicated border)
   std::vector<int16_t> g;   // |dx|+|dy|, set to 0 where below the gradient threshold
+  std::vector<uint8_t> vertical;  // IsVerticalEdge(dx, dy): 1 or 0
 
   // Resizes the planes (keeps capacity, so no reallocation for a same-size image).
   void Resize(int w, int h);
 };
 
-// Computes Sobel dx, dy and the thresholded L1 magnitude of a CV_8UC1 image
-// with at least one pixel. Fused single pass over the rows.
+// Computes Sobel dx, dy, the thresholded L1 magnitude and the edge axis of a
+// CV_8UC1 image with at least one pixel. Fused single pass over the rows.
 void ComputeGradients(const cv::Mat& gray, int gradient_threshold, GradientPlanes* planes);
+
+// Scratch rows of ComputeBlurredGradients, reused across calls.
+struct BlurRows {
+  std::vector<uint16_t> columns;  // vertical pass of one row, 2 replicated entries each side
+  std::vector<uint8_t> rows;      // three blurred rows (a ring)
+};
+
+// The 5x5 Gaussian blur with sigma 1 and a replicated border, then
+// ComputeGradients of the blurred image, in one pass over the rows: each
+// blurred row is made once, into a ring of three, and the blurred image is
+// never stored. Bit for bit cv::GaussianBlur(gray, out, {5, 5}, 1.0, 1.0,
+// BORDER_REPLICATE) (OpenCV's fixed-point path for 8-bit images: the kernel
+// [14 62 104 62 14] / 256 along both axes, exact integer sums, rounded half
+// up) followed by ComputeGradients.
+void ComputeBlurredGradients(const cv::Mat& gray, int gradient_threshold, BlurRows* scratch,
+                             GradientPlanes* planes);
 
 // True if the edge at a pixel with Sobel derivatives (dx, dy) runs vertically
 // (it is followed up/down and its anchor test compares left/right): |dx| > |dy|,

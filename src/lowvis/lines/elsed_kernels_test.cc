@@ -1,0 +1,105 @@
+// ELSED's fused image kernels against OpenCV and the unfused path.
+#include <gtest/gtest.h>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "lowvis/lines/elsed.h"
+#include "lowvis/lines/internal/elsed_kernels.h"
+
+namespace lowvis {
+namespace {
+
+// Index of the first pixel where two planes differ, or -1.
+template <typename T>
+long FirstDifference(const std::vector<T>& a, const std::vector<T>& b) {
+  if (a.size() != b.size()) return 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (a[i] != b[i]) return static_cast<long>(i);
+  }
+  return -1;
+}
+
+void ExpectFusedEqualsOpenCvBlurThenGradients(const cv::Mat& gray, const std::string& what) {
+  cv::Mat blurred;
+  cv::GaussianBlur(gray, blurred, cv::Size(5, 5), 1.0, 1.0, cv::BORDER_REPLICATE | cv::BORDER_ISOLATED);
+  internal::GradientPlanes reference, fused;
+  internal::ComputeGradients(blurred, 30, &reference);
+  internal::BlurRows scratch;
+  internal::ComputeBlurredGradients(gray, 30, &scratch, &fused);
+  ASSERT_EQ(fused.width, gray.cols) << what;
+  ASSERT_EQ(fused.height, gray.rows) << what;
+  EXPECT_EQ(FirstDifference(reference.dx, fused.dx), -1) << what << ": dx";
+  EXPECT_EQ(FirstDifference(reference.dy, fused.dy), -1) << what << ": dy";
+  EXPECT_EQ(FirstDifference(reference.g, fused.g), -1) << what << ": g";
+  EXPECT_EQ(FirstDifference(reference.vertical, fused.vertical), -1) << what << ": vertical";
+}
+
+TEST(ElsedKernels, FusedBlurAndGradientsEqualOpenCvGaussianBlurBitForBit) {
+  cv::RNG rng(7);
+  // Random images hit every rounding case of the 16-bit fixed-point sums
+  // (ties included); tiny ones every border case of the 5-tap kernel.
+  for (const cv::Size size : {cv::Size(1, 1), cv::Size(2, 3), cv::Size(3, 3), cv::Size(4, 7), cv::Size(5, 5),
+                              cv::Size(9, 2), cv::Size(17, 9), cv::Size(640, 480)}) {
+    cv::Mat noise(size, CV_8U);
+    rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
+    ExpectFusedEqualsOpenCvBlurThenGradients(noise, "noise " + std::to_string(size.width) + "x" +
+                                                        std::to_string(size.height));
+  }
+  // The extremes: the largest sums (all 255) and the steepest steps.
+  cv::Mat board(64, 48, CV_8U);
+  for (int y = 0; y < board.rows; ++y) {
+    for (int x = 0; x < board.cols; ++x) board.at<uint8_t>(y, x) = ((x / 3 + y / 2) % 2) ? 255 : 0;
+  }
+  ExpectFusedEqualsOpenCvBlurThenGradients(board, "checkerboard");
+  ExpectFusedEqualsOpenCvBlurThenGradients(cv::Mat(31, 33, CV_8U, cv::Scalar(255)), "constant 255");
+  // A view with a row stride larger than its width.
+  cv::Mat big(120, 160, CV_8U);
+  rng.fill(big, cv::RNG::UNIFORM, 0, 256);
+  ExpectFusedEqualsOpenCvBlurThenGradients(big(cv::Rect(13, 7, 101, 77)), "ROI");
+}
+
+TEST(ElsedKernels, VerticalPlaneIsTheEdgeAxisOfEveryPixel) {
+  cv::Mat img(50, 70, CV_8U);
+  cv::RNG(3).fill(img, cv::RNG::UNIFORM, 0, 256);
+  internal::GradientPlanes planes;
+  internal::ComputeGradients(img, 1, &planes);
+  int vertical = 0;
+  for (size_t i = 0; i < planes.dx.size(); ++i) {
+    ASSERT_EQ(planes.vertical[i], internal::IsVerticalEdge(planes.dx[i], planes.dy[i]) ? 1 : 0) << "pixel " << i;
+    vertical += planes.vertical[i];
+  }
+  // Both axes occur in noise.
+  EXPECT_GT(vertical, 500);
+  EXPECT_LT(vertical, static_cast<int>(planes.dx.size()) - 500);
+}
+
+TEST(ElsedKernels, DefaultBlurGivesTheSegmentsOfAnOpenCvBlurredImageWithoutBlur) {
+  // End to end: the fused path of the default options against ELSED without
+  // its own blur on the image cv::GaussianBlur made.
+  cv::Mat img(240, 320, CV_8U, cv::Scalar(40));
+  cv::rectangle(img, cv::Rect(60, 50, 150, 100), cv::Scalar(200), cv::FILLED);
+  cv::line(img, {20, 220}, {300, 160}, cv::Scalar(160), 3);
+  cv::Mat noise(img.size(), CV_8U);
+  cv::RNG(11).fill(noise, cv::RNG::UNIFORM, 0, 12);
+  img += noise;
+  cv::Mat blurred;
+  cv::GaussianBlur(img, blurred, cv::Size(5, 5), 1.0, 1.0, cv::BORDER_REPLICATE | cv::BORDER_ISOLATED);
+  ElsedOptions no_blur;
+  no_blur.gaussian_ksize = 0;
+  Segments fused, reference;
+  CreateElsed()->Detect(img, &fused);
+  CreateElsed(no_blur)->Detect(blurred, &reference);
+  ASSERT_GE(fused.size(), 5u);
+  ASSERT_EQ(fused.size(), reference.size());
+  for (size_t i = 0; i < fused.size(); ++i) {
+    EXPECT_EQ(fused[i].x0, reference[i].x0) << i;
+    EXPECT_EQ(fused[i].y0, reference[i].y0) << i;
+    EXPECT_EQ(fused[i].x1, reference[i].x1) << i;
+    EXPECT_EQ(fused[i].y1, reference[i].y1) << i;
+    EXPECT_EQ(fused[i].score, reference[i].score) << i;
+  }
+}
+
+}  // namespace
+}  // namespace lowvis
