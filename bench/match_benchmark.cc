@@ -9,6 +9,7 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/features2d.hpp>
 
+#include "lowvis/core/parallel.h"
 #include "lowvis/core/rng.h"
 #include "lowvis/match/lsh.h"
 #include "lowvis/match/matcher.h"
@@ -23,6 +24,15 @@ cv::Mat RandomBinary(int rows, int bytes, uint64_t seed) {
   rng.fill(m, cv::RNG::UNIFORM, 0, 256);
   return m;
 }
+
+// The fork-join cost of the pool the matcher and the descriptors run on: an
+// empty two-thread job, back to back (the helpers spin between jobs).
+void BM_ParallelForEmptyJob(benchmark::State& state) {
+  for (auto _ : state) {
+    lowvis::ParallelFor(0, 2, 2, [](int i) { benchmark::DoNotOptimize(i); });
+  }
+}
+BENCHMARK(BM_ParallelForEmptyJob)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 void SetPairs(benchmark::State& state, int rows) {
   state.counters["ns/pair"] = benchmark::Counter(

@@ -97,14 +97,25 @@ constexpr uint8_t kFree = 0;     // not drawn
 constexpr uint8_t kEdge = 1;     // drawn, not a segment inlier
 constexpr uint8_t kSegment = 2;  // segment inlier
 constexpr uint8_t kProbe = 3;    // temporarily held while a jump is tested
-constexpr uint8_t kBorder = 4;   // the image's outer 1-pixel frame: never drawn
+constexpr uint8_t kFrame = 4;    // the image's outer 1-pixel frame: never drawn
 // Free for the side choice of Step(): the frame counts as undrawn there.
 inline bool Undrawn(uint8_t m) { return (m & 3) == 0; }
 
 struct Px {
+  Px() = default;
+  Px(int32_t x_, int32_t y_, Dir d) : x(x_), y(y_), dir(d) {}
   int32_t x, y;
   Dir dir;
 };
+
+// Appends p field by field: copying a Px that was just stored field by field
+// reloads it in one 8-byte access, which stalls store-to-load forwarding.
+#if defined(__GNUC__)
+__attribute__((flatten))
+#endif
+inline void Append(std::vector<Px>& v, const Px& p) {
+  v.emplace_back(p.x, p.y, p.dir);
+}
 
 enum class StopReason { kBorder, kZeroGradient, kCollision };
 
@@ -333,7 +344,7 @@ struct ElsedDetector::Impl {
     // ny > h-2, in the same order of stop reasons.
     const int j = Index(nx, ny);
     const uint8_t m = marks[j];
-    if (m == kBorder) {
+    if (m == kFrame) {
       *reason = StopReason::kBorder;
       return false;
     }
@@ -353,7 +364,7 @@ struct ElsedDetector::Impl {
 
   void AddInlier(Grower& gr, const Px& p) {
     marks[Index(p.x, p.y)] = kSegment;
-    (gr.on_front ? gr.front : gr.back).push_back(p);
+    Append(gr.on_front ? gr.front : gr.back, p);
     gr.fit.Add(p.x, p.y);
     // The line is refitted after every inlier while the segment is short,
     // after every 2nd one up to 64 pixels and every 4th one beyond, where one
@@ -366,7 +377,7 @@ struct ElsedDetector::Impl {
   // (more than max_consecutive_outliers consecutive outliers).
   LOWVIS_ELSED_INLINE bool Add(Grower& gr, const Px& p) {
     if (!gr.has_line) {
-      gr.window.push_back(p);
+      Append(gr.window, p);
       gr.fit.Add(p.x, p.y);
       if (gr.window.size() - gr.head >= static_cast<size_t>(opt.min_line_length)) {
         // Most windows fail: the residual alone decides before the line is
@@ -409,7 +420,7 @@ struct ElsedDetector::Impl {
       AddInlier(gr, p);
       return true;
     }
-    gr.outliers.push_back(p);
+    Append(gr.outliers, p);
     return gr.outliers.size() <= static_cast<size_t>(opt.max_consecutive_outliers);
   }
 
@@ -563,12 +574,24 @@ struct ElsedDetector::Impl {
 
   // Draws from (x, y) in direction dir, growing `gr`, until the chain ends.
   void Walk(Grower& gr, int x, int y, Dir dir) {
+    // TryJump works on copies: x, y and dir are never address-taken, so they
+    // stay in registers (stored to memory one by one and reloaded as one Px,
+    // they stalled store-to-load forwarding on every pixel).
+    auto jump = [&]() {
+      int jx = x, jy = y;
+      Dir jd = dir;
+      if (!TryJump(gr, &jx, &jy, &jd)) return false;
+      x = jx;
+      y = jy;
+      dir = jd;
+      return true;
+    };
     for (;;) {
       StopReason reason;
       if (!Step(&x, &y, &dir, &reason)) {
         ReleaseOutliers(gr);
         gr.outliers.clear();
-        if (jumps && reason != StopReason::kBorder && TryJump(gr, &x, &y, &dir)) continue;
+        if (jumps && reason != StopReason::kBorder && jump()) continue;
         return;
       }
       marks[Index(x, y)] = kEdge;
@@ -576,7 +599,7 @@ struct ElsedDetector::Impl {
         ReleaseOutliers(gr);
         stack.push_back(gr.outliers.front());  // continue as plain Edge Drawing there
         gr.outliers.clear();
-        if (jumps && TryJump(gr, &x, &y, &dir)) continue;
+        if (jumps && jump()) continue;
         return;
       }
     }
@@ -801,11 +824,11 @@ struct ElsedDetector::Impl {
       internal::ComputeGradients(gray, opt.gradient_threshold, &grad);
     }
     marks.assign(static_cast<size_t>(w) * static_cast<size_t>(h), kFree);
-    std::fill_n(marks.begin(), w, kBorder);
-    std::fill_n(marks.end() - w, w, kBorder);
+    std::fill_n(marks.begin(), w, kFrame);
+    std::fill_n(marks.end() - w, w, kFrame);
     for (int y = 1; y < h - 1; ++y) {
-      marks[static_cast<size_t>(Index(0, y))] = kBorder;
-      marks[static_cast<size_t>(Index(w - 1, y))] = kBorder;
+      marks[static_cast<size_t>(Index(0, y))] = kFrame;
+      marks[static_cast<size_t>(Index(w - 1, y))] = kFrame;
     }
     anchors.clear();
     internal::FindAnchors(grad, opt.anchor_threshold, opt.scan_interval, &anchor_flags, &anchors);
