@@ -1,10 +1,10 @@
 // Google Benchmark of ELSED's kernels against OpenCV's LSD on one 640x480
 // image (YorkUrban P1020177 from $LOWVIS_DATA, else opencv-doc building.jpg
 // resized). Run: build/bench/lowvis_lines_benchmark
+#include <benchmark/benchmark.h>
+
 #include <filesystem>
 #include <iostream>
-
-#include <benchmark/benchmark.h>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -80,7 +80,8 @@ BENCHMARK(BM_Anchors)->Unit(benchmark::kMicrosecond);
 
 // Full detection; drawing + validation = this minus the three kernels above.
 void BM_ElsedDetect(benchmark::State& state) {
-  auto detector = lowvis::CreateElsed(state.range(0) ? lowvis::ElsedOptions() : lowvis::ElsedNoJumpsOptions());
+  auto detector =
+      lowvis::CreateElsed(state.range(0) ? lowvis::ElsedOptions() : lowvis::ElsedNoJumpsOptions());
   lowvis::Segments segments;
   for (auto _ : state) {
     detector->Detect(TestImage(), &segments);

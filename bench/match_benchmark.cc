@@ -3,11 +3,11 @@
 // threads, against cv::BFMatcher (OpenCV's pool at 1 thread) and the LSH
 // index. Run: build/bench/lowvis_match_benchmark
 // (lowvis bench match gives the same comparison on real ORB descriptors too.)
-#include <vector>
-
 #include <benchmark/benchmark.h>
+
 #include <opencv2/core/utility.hpp>
 #include <opencv2/features2d.hpp>
+#include <vector>
 
 #include "lowvis/core/parallel.h"
 #include "lowvis/core/rng.h"
@@ -35,9 +35,8 @@ void BM_ParallelForEmptyJob(benchmark::State& state) {
 BENCHMARK(BM_ParallelForEmptyJob)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 void SetPairs(benchmark::State& state, int rows) {
-  state.counters["ns/pair"] = benchmark::Counter(
-      static_cast<double>(state.iterations()) * rows * rows,
-      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns/pair"] = benchmark::Counter(static_cast<double>(state.iterations()) * rows * rows,
+                                                 benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
 // Args: bytes, kernel (index into AvailableHammingKernels), threads.

@@ -113,7 +113,8 @@ struct Px {
 #if defined(__GNUC__)
 __attribute__((flatten))
 #endif
-inline void Append(std::vector<Px>& v, const Px& p) {
+inline void
+Append(std::vector<Px>& v, const Px& p) {
   v.emplace_back(p.x, p.y, p.dir);
 }
 
@@ -505,7 +506,7 @@ struct ElsedDetector::Impl {
       if (std::abs(gr.Distance(lx, ly)) >= opt.pixel_to_segment_distance) continue;
       // Draw `jump` pixels from the landing pixel; all must be line inliers.
       probe.clear();
-      probe.push_back({lx, ly, jump_dir});
+      probe.emplace_back(lx, ly, jump_dir);
       marks[Index(lx, ly)] = kProbe;
       int cx = lx, cy = ly;
       Dir cd = jump_dir;
@@ -517,7 +518,7 @@ struct ElsedDetector::Impl {
           break;
         }
         marks[Index(cx, cy)] = kProbe;
-        probe.push_back({cx, cy, cd});
+        probe.emplace_back(cx, cy, cd);
       }
       if (ok) ok = JunctionValid(gr, mostly_horizontal);
       if (!ok) {

@@ -1,11 +1,12 @@
 // ELSED's fused image kernels against OpenCV and the unfused path.
+#include "lowvis/lines/internal/elsed_kernels.h"
+
 #include <gtest/gtest.h>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "lowvis/lines/elsed.h"
-#include "lowvis/lines/internal/elsed_kernels.h"
 
 namespace lowvis {
 namespace {
@@ -39,12 +40,18 @@ TEST(ElsedKernels, FusedBlurAndGradientsEqualOpenCvGaussianBlurBitForBit) {
   cv::RNG rng(7);
   // Random images hit every rounding case of the 16-bit fixed-point sums
   // (ties included); tiny ones every border case of the 5-tap kernel.
-  for (const cv::Size size : {cv::Size(1, 1), cv::Size(2, 3), cv::Size(3, 3), cv::Size(4, 7), cv::Size(5, 5),
-                              cv::Size(9, 2), cv::Size(17, 9), cv::Size(640, 480)}) {
+  for (const cv::Size size : {cv::Size(1, 1),
+                              cv::Size(2, 3),
+                              cv::Size(3, 3),
+                              cv::Size(4, 7),
+                              cv::Size(5, 5),
+                              cv::Size(9, 2),
+                              cv::Size(17, 9),
+                              cv::Size(640, 480)}) {
     cv::Mat noise(size, CV_8U);
     rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
-    ExpectFusedEqualsOpenCvBlurThenGradients(noise, "noise " + std::to_string(size.width) + "x" +
-                                                        std::to_string(size.height));
+    ExpectFusedEqualsOpenCvBlurThenGradients(
+        noise, "noise " + std::to_string(size.width) + "x" + std::to_string(size.height));
   }
   // The extremes: the largest sums (all 255) and the steepest steps.
   cv::Mat board(64, 48, CV_8U);
@@ -66,7 +73,8 @@ TEST(ElsedKernels, VerticalPlaneIsTheEdgeAxisOfEveryPixel) {
   internal::ComputeGradients(img, 1, &planes);
   int vertical = 0;
   for (size_t i = 0; i < planes.dx.size(); ++i) {
-    ASSERT_EQ(planes.vertical[i], internal::IsVerticalEdge(planes.dx[i], planes.dy[i]) ? 1 : 0) << "pixel " << i;
+    ASSERT_EQ(planes.vertical[i], internal::IsVerticalEdge(planes.dx[i], planes.dy[i]) ? 1 : 0)
+        << "pixel " << i;
     vertical += planes.vertical[i];
   }
   // Both axes occur in noise.

@@ -76,7 +76,9 @@ inline void GradientRow(const uint8_t* __restrict r0,
 
 }  // namespace
 
-LOWVIS_AVX2_CLONES void ComputeGradients(const cv::Mat& gray, int gradient_threshold, GradientPlanes* planes) {
+LOWVIS_AVX2_CLONES void ComputeGradients(const cv::Mat& gray,
+                                         int gradient_threshold,
+                                         GradientPlanes* planes) {
   const int w = gray.cols;
   const int h = gray.rows;
   planes->Resize(w, h);
@@ -86,7 +88,14 @@ LOWVIS_AVX2_CLONES void ComputeGradients(const cv::Mat& gray, int gradient_thres
     const auto* r1 = gray.ptr<uint8_t>(y);
     const auto* r2 = gray.ptr<uint8_t>(std::min(y + 1, h - 1));
     const size_t off = static_cast<size_t>(y) * static_cast<size_t>(w);
-    GradientRow(r0, r1, r2, w, threshold, planes->dx.data() + off, planes->dy.data() + off, planes->g.data() + off,
+    GradientRow(r0,
+                r1,
+                r2,
+                w,
+                threshold,
+                planes->dx.data() + off,
+                planes->dy.data() + off,
+                planes->g.data() + off,
                 planes->vertical.data() + off);
   }
 }
@@ -121,16 +130,19 @@ inline void BlurRow(const uint16_t* __restrict v, int w, uint8_t* __restrict out
 #endif
   for (int x = 0; x < w; ++x) {
     const uint16_t a = v[x - 2], b = v[x - 1], c = v[x], d = v[x + 1], e = v[x + 2];
-    const auto q = static_cast<uint16_t>(14 * ((a >> 8) + (e >> 8)) + 62 * ((b >> 8) + (d >> 8)) + 104 * (c >> 8));
-    const auto r = static_cast<uint16_t>(14 * ((a & 255) + (e & 255)) + 62 * ((b & 255) + (d & 255)) +
-                                         104 * (c & 255));
+    const auto q =
+        static_cast<uint16_t>(14 * ((a >> 8) + (e >> 8)) + 62 * ((b >> 8) + (d >> 8)) + 104 * (c >> 8));
+    const auto r =
+        static_cast<uint16_t>(14 * ((a & 255) + (e & 255)) + 62 * ((b & 255) + (d & 255)) + 104 * (c & 255));
     out[x] = static_cast<uint8_t>(static_cast<uint16_t>(q + 128 + (r >> 8)) >> 8);
   }
 }
 
 }  // namespace
 
-LOWVIS_AVX2_CLONES void ComputeBlurredGradients(const cv::Mat& gray, int gradient_threshold, BlurRows* scratch,
+LOWVIS_AVX2_CLONES void ComputeBlurredGradients(const cv::Mat& gray,
+                                                int gradient_threshold,
+                                                BlurRows* scratch,
                                                 GradientPlanes* planes) {
   const int w = gray.cols;
   const int h = gray.rows;
@@ -140,7 +152,9 @@ LOWVIS_AVX2_CLONES void ComputeBlurredGradients(const cv::Mat& gray, int gradien
   scratch->rows.resize(3 * static_cast<size_t>(w));
   uint16_t* v = scratch->columns.data() + 2;
   auto source = [&](int y) { return gray.ptr<uint8_t>(std::clamp(y, 0, h - 1)); };
-  auto ring = [&](int y) { return scratch->rows.data() + static_cast<size_t>(y % 3) * static_cast<size_t>(w); };
+  auto ring = [&](int y) {
+    return scratch->rows.data() + static_cast<size_t>(y % 3) * static_cast<size_t>(w);
+  };
   auto blur = [&](int y) {  // blurred row y into its ring slot
     BlurColumns(source(y - 2), source(y - 1), source(y), source(y + 1), source(y + 2), w, v);
     v[-2] = v[-1] = v[0];
@@ -155,7 +169,14 @@ LOWVIS_AVX2_CLONES void ComputeBlurredGradients(const cv::Mat& gray, int gradien
     const uint8_t* r1 = ring(y);
     const uint8_t* r2 = ring(std::min(y + 1, h - 1));
     const size_t off = static_cast<size_t>(y) * static_cast<size_t>(w);
-    GradientRow(r0, r1, r2, w, threshold, planes->dx.data() + off, planes->dy.data() + off, planes->g.data() + off,
+    GradientRow(r0,
+                r1,
+                r2,
+                w,
+                threshold,
+                planes->dx.data() + off,
+                planes->dy.data() + off,
+                planes->g.data() + off,
                 planes->vertical.data() + off);
   }
 }
@@ -171,10 +192,10 @@ inline int FirstOnGrid(int lo, int phase, int m) {
 }  // namespace
 
 LOWVIS_AVX2_CLONES void FindAnchors(const GradientPlanes& planes,
-                 int threshold,
-                 int scan_interval,
-                 std::vector<uint8_t>* row_flags,
-                 std::vector<int32_t>* anchors) {
+                                    int threshold,
+                                    int scan_interval,
+                                    std::vector<uint8_t>* row_flags,
+                                    std::vector<int32_t>* anchors) {
   const int w = planes.width;
   const int h = planes.height;
   const size_t start = anchors->size();

@@ -11,9 +11,9 @@ namespace lowvis::internal {
 struct GradientPlanes {
   int width = 0;
   int height = 0;
-  std::vector<int16_t> dx;  // 3x3 Sobel x derivative (replicated border)
-  std::vector<int16_t> dy;  // 3x3 Sobel y derivative (replicated border)
-  std::vector<int16_t> g;   // |dx|+|dy|, set to 0 where below the gradient threshold
+  std::vector<int16_t> dx;        // 3x3 Sobel x derivative (replicated border)
+  std::vector<int16_t> dy;        // 3x3 Sobel y derivative (replicated border)
+  std::vector<int16_t> g;         // |dx|+|dy|, set to 0 where below the gradient threshold
   std::vector<uint8_t> vertical;  // IsVerticalEdge(dx, dy): 1 or 0
 
   // Resizes the planes (keeps capacity, so no reallocation for a same-size image).
@@ -37,7 +37,9 @@ struct BlurRows {
 // BORDER_REPLICATE) (OpenCV's fixed-point path for 8-bit images: the kernel
 // [14 62 104 62 14] / 256 along both axes, exact integer sums, rounded half
 // up) followed by ComputeGradients.
-void ComputeBlurredGradients(const cv::Mat& gray, int gradient_threshold, BlurRows* scratch,
+void ComputeBlurredGradients(const cv::Mat& gray,
+                             int gradient_threshold,
+                             BlurRows* scratch,
                              GradientPlanes* planes);
 
 // True if the edge at a pixel with Sobel derivatives (dx, dy) runs vertically
