@@ -74,6 +74,25 @@ inline void GradientRow(const uint8_t* __restrict r0,
   border(w - 1);
 }
 
+// Row y of the planes from the rows above, at and below it.
+inline void GradientRowOfPlanes(const uint8_t* r0,
+                                const uint8_t* r1,
+                                const uint8_t* r2,
+                                int y,
+                                int16_t threshold,
+                                GradientPlanes* planes) {
+  const size_t off = static_cast<size_t>(y) * static_cast<size_t>(planes->width);
+  GradientRow(r0,
+              r1,
+              r2,
+              planes->width,
+              threshold,
+              planes->dx.data() + off,
+              planes->dy.data() + off,
+              planes->g.data() + off,
+              planes->vertical.data() + off);
+}
+
 }  // namespace
 
 LOWVIS_AVX2_CLONES void ComputeGradients(const cv::Mat& gray,
@@ -87,16 +106,7 @@ LOWVIS_AVX2_CLONES void ComputeGradients(const cv::Mat& gray,
     const auto* r0 = gray.ptr<uint8_t>(std::max(y - 1, 0));
     const auto* r1 = gray.ptr<uint8_t>(y);
     const auto* r2 = gray.ptr<uint8_t>(std::min(y + 1, h - 1));
-    const size_t off = static_cast<size_t>(y) * static_cast<size_t>(w);
-    GradientRow(r0,
-                r1,
-                r2,
-                w,
-                threshold,
-                planes->dx.data() + off,
-                planes->dy.data() + off,
-                planes->g.data() + off,
-                planes->vertical.data() + off);
+    GradientRowOfPlanes(r0, r1, r2, y, threshold, planes);
   }
 }
 
@@ -168,16 +178,7 @@ LOWVIS_AVX2_CLONES void ComputeBlurredGradients(const cv::Mat& gray,
     const uint8_t* r0 = ring(std::max(y - 1, 0));
     const uint8_t* r1 = ring(y);
     const uint8_t* r2 = ring(std::min(y + 1, h - 1));
-    const size_t off = static_cast<size_t>(y) * static_cast<size_t>(w);
-    GradientRow(r0,
-                r1,
-                r2,
-                w,
-                threshold,
-                planes->dx.data() + off,
-                planes->dy.data() + off,
-                planes->g.data() + off,
-                planes->vertical.data() + off);
+    GradientRowOfPlanes(r0, r1, r2, y, threshold, planes);
   }
 }
 
