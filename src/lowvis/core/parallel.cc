@@ -134,8 +134,9 @@ class Pool {
   // Spins for at most kSpin while !done(); returns done(). For the first
   // kBusy the core only pauses between checks: a sched_yield per check, as
   // before, cost about 1 us of latency per hand-over on a VM (an empty
-  // two-thread job took 6.7 us, now 0.3 us). After that the spin yields, so
-  // that more threads than cores still progress.
+  // two-thread job, BM_ParallelForEmptyJob in bench/match_benchmark.cc:
+  // 1.67 us before, 0.80 us now). After that the spin yields, so that more
+  // threads than cores still progress.
   template <typename F>
   static bool SpinUntil(F done) {
     using Clock = std::chrono::steady_clock;

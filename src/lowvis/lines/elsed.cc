@@ -506,7 +506,7 @@ struct ElsedDetector::Impl {
       if (std::abs(gr.Distance(lx, ly)) >= opt.pixel_to_segment_distance) continue;
       // Draw `jump` pixels from the landing pixel; all must be line inliers.
       probe.clear();
-      probe.emplace_back(lx, ly, jump_dir);
+      Append(probe, {lx, ly, jump_dir});
       marks[Index(lx, ly)] = kProbe;
       int cx = lx, cy = ly;
       Dir cd = jump_dir;
@@ -518,7 +518,7 @@ struct ElsedDetector::Impl {
           break;
         }
         marks[Index(cx, cy)] = kProbe;
-        probe.emplace_back(cx, cy, cd);
+        Append(probe, {cx, cy, cd});
       }
       if (ok) ok = JunctionValid(gr, mostly_horizontal);
       if (!ok) {

@@ -66,6 +66,21 @@ TEST(ElsedKernels, FusedBlurAndGradientsEqualOpenCvGaussianBlurBitForBit) {
   ExpectFusedEqualsOpenCvBlurThenGradients(big(cv::Rect(13, 7, 101, 77)), "ROI");
 }
 
+TEST(ElsedKernels, EmptyImagesGiveEmptyPlanes) {
+  internal::GradientPlanes planes;
+  internal::BlurRows scratch;
+  for (const cv::Mat& empty : {cv::Mat(), cv::Mat(5, 0, CV_8U), cv::Mat(0, 7, CV_8U)}) {
+    internal::ComputeGradients(cv::Mat(9, 9, CV_8U, cv::Scalar(3)), 30, &planes);  // non-empty before
+    internal::ComputeBlurredGradients(empty, 30, &scratch, &planes);
+    EXPECT_EQ(planes.width * planes.height, 0);
+    EXPECT_TRUE(planes.dx.empty() && planes.dy.empty() && planes.g.empty() && planes.vertical.empty());
+    internal::ComputeGradients(cv::Mat(9, 9, CV_8U, cv::Scalar(3)), 30, &planes);
+    internal::ComputeGradients(empty, 30, &planes);
+    EXPECT_EQ(planes.width * planes.height, 0);
+    EXPECT_TRUE(planes.dx.empty() && planes.g.empty() && planes.vertical.empty());
+  }
+}
+
 TEST(ElsedKernels, VerticalPlaneIsTheEdgeAxisOfEveryPixel) {
   cv::Mat img(50, 70, CV_8U);
   cv::RNG(3).fill(img, cv::RNG::UNIFORM, 0, 256);

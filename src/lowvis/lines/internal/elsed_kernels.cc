@@ -68,7 +68,8 @@ inline void GradientRow(const uint8_t* __restrict r0,
     dx[x] = gx;
     dy[x] = gy;
     g[x] = m >= threshold ? m : static_cast<int16_t>(0);
-    // IsVerticalEdge in int16 lanes.
+    // IsVerticalEdge on the |gx|, |gy| above, in int16 lanes (calling it
+    // recomputes them in int and vectorises worse: +2.5 % instructions).
     vertical[x] = static_cast<uint8_t>((ax > ay) | ((ax == ay) & ((gx ^ gy) >= 0)));
   }
   border(w - 1);
@@ -101,6 +102,7 @@ LOWVIS_AVX2_CLONES void ComputeGradients(const cv::Mat& gray,
   const int w = gray.cols;
   const int h = gray.rows;
   planes->Resize(w, h);
+  if (w == 0 || h == 0) return;
   const auto threshold = static_cast<int16_t>(std::clamp(gradient_threshold, 0, 32767));
   for (int y = 0; y < h; ++y) {
     const auto* r0 = gray.ptr<uint8_t>(std::max(y - 1, 0));
@@ -157,6 +159,7 @@ LOWVIS_AVX2_CLONES void ComputeBlurredGradients(const cv::Mat& gray,
   const int w = gray.cols;
   const int h = gray.rows;
   planes->Resize(w, h);
+  if (w == 0 || h == 0) return;
   const auto threshold = static_cast<int16_t>(std::clamp(gradient_threshold, 0, 32767));
   scratch->columns.resize(static_cast<size_t>(w) + 4);
   scratch->rows.resize(3 * static_cast<size_t>(w));
@@ -172,9 +175,8 @@ LOWVIS_AVX2_CLONES void ComputeBlurredGradients(const cv::Mat& gray,
     BlurRow(v, w, ring(y));
   };
   blur(0);
-  if (h > 1) blur(1);
   for (int y = 0; y < h; ++y) {
-    if (y + 1 < h && y >= 1) blur(y + 1);  // rows 0 and 1 are made above
+    if (y + 1 < h) blur(y + 1);  // the ring then holds rows y - 1, y and y + 1
     const uint8_t* r0 = ring(std::max(y - 1, 0));
     const uint8_t* r1 = ring(y);
     const uint8_t* r2 = ring(std::min(y + 1, h - 1));

@@ -21,7 +21,8 @@ struct GradientPlanes {
 };
 
 // Computes Sobel dx, dy, the thresholded L1 magnitude and the edge axis of a
-// CV_8UC1 image with at least one pixel. Fused single pass over the rows.
+// CV_8UC1 image (empty planes for an empty image). Fused single pass over the
+// rows.
 void ComputeGradients(const cv::Mat& gray, int gradient_threshold, GradientPlanes* planes);
 
 // Scratch rows of ComputeBlurredGradients, reused across calls.
@@ -36,7 +37,7 @@ struct BlurRows {
 // never stored. Bit for bit cv::GaussianBlur(gray, out, {5, 5}, 1.0, 1.0,
 // BORDER_REPLICATE) (OpenCV's fixed-point path for 8-bit images: the kernel
 // [14 62 104 62 14] / 256 along both axes, exact integer sums, rounded half
-// up) followed by ComputeGradients.
+// up) followed by ComputeGradients; empty planes for an empty image.
 void ComputeBlurredGradients(const cv::Mat& gray,
                              int gradient_threshold,
                              BlurRows* scratch,
