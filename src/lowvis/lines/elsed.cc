@@ -91,6 +91,12 @@ namespace {
 
 enum Dir : uint8_t { kRight = 0, kLeft = 1, kDown = 2, kUp = 3 };
 inline Dir Opposite(Dir d) { return static_cast<Dir>(d ^ 1); }
+// Per direction: the step straight ahead, and the axis the two diagonal
+// candidates lie on beside it (the first one at minus, the second at plus).
+constexpr int kAheadX[4] = {1, -1, 0, 0};
+constexpr int kAheadY[4] = {0, 0, 1, -1};
+constexpr int kSideX[4] = {0, 0, 1, 1};
+constexpr int kSideY[4] = {1, 1, 0, 0};
 
 // Pixel states in the drawing mask.
 constexpr uint8_t kFree = 0;     // not drawn
@@ -166,11 +172,18 @@ struct LineFit {
     m.r = std::sqrt(half * half + m.b * m.b);
     return m;
   }
-  // The mean squared perpendicular residual alone (the smaller eigenvalue of
-  // the scatter matrix), exactly as Fit() returns it.
-  [[nodiscard]] double Mse() const {
-    const Central m = Moments();
-    return std::max(0.5 * (m.a + m.c) - m.r, 0.0);
+  // True if the mean squared perpendicular residual (the smaller eigenvalue
+  // of the scatter matrix, as Fit() returns it) is below t > 0. Decided on the
+  // exact integer moments scaled by n^2, A = n^2 var x, B = n^2 cov xy,
+  // C = n^2 var y: mse = ((A + C) - sqrt((A - C)^2 + 4 B^2)) / (2 n^2), so
+  // mse < t iff (A + C) - 2 t n^2 < sqrt((A - C)^2 + 4 B^2), tested without a
+  // division or a root (the walk asks this on every second window pixel).
+  [[nodiscard]] bool MseBelow(double t) const {
+    const int64_t a = n * sxx - sx * sx, b = n * sxy - sx * sy, c = n * syy - sy * sy;
+    const double lhs = static_cast<double>(a + c) - 2.0 * t * static_cast<double>(n * n);
+    if (lhs < 0) return true;
+    const int64_t d = a - c;
+    return lhs * lhs < static_cast<double>(d * d + 4 * b * b);
   }
   // Returns the mean squared perpendicular residual and the line through the
   // centroid (cx, cy) with unit normal (nx, ny).
@@ -274,6 +287,7 @@ struct ElsedDetector::Impl {
   Grower grower;
   Segments* out = nullptr;
   int w = 0, h = 0;
+  int ahead_offset[4] = {1, -1, 0, 0};  // linear index step per direction (set per image)
 
   [[nodiscard]] int Index(int x, int y) const { return y * w + x; }
 
@@ -303,53 +317,32 @@ struct ElsedDetector::Impl {
       const int right = best_free(i + 1, w), left = best_free(i - 1, w);
       d = right > left ? kRight : left > right ? kLeft : (d == kDown ? kLeft : kRight);
     }
-    int sx = *x, sy = *y;  // straight ahead
-    int ax, ay, bx, by;    // the two diagonals ahead
-    switch (d) {
-      case kRight:
-        sx += 1;
-        ax = bx = sx;
-        ay = sy - 1;
-        by = sy + 1;
-        break;
-      case kLeft:
-        sx -= 1;
-        ax = bx = sx;
-        ay = sy - 1;
-        by = sy + 1;
-        break;
-      case kDown:
-        sy += 1;
-        ay = by = sy;
-        ax = sx - 1;
-        bx = sx + 1;
-        break;
-      default:
-        sy -= 1;
-        ay = by = sy;
-        ax = sx - 1;
-        bx = sx + 1;
-        break;
-    }
-    // All three lie in [0, size-1] because (x, y) keeps a 1-pixel margin.
-    const int gs = g[Index(sx, sy)], ga = g[Index(ax, ay)], gb = g[Index(bx, by)];
-    int nx = sx, ny = sy;
+    // The pixel straight ahead and the two diagonals beside it, as linear
+    // indices (no multiplication per step); all three lie inside the image
+    // because (x, y) keeps a 1-pixel margin.
+    const int ahead = i + ahead_offset[d], side = d < kDown ? w : 1;
+    const int gs = g[ahead], ga = g[ahead - side], gb = g[ahead + side];
+    int j = ahead, gj = gs;
+    int nx = *x + kAheadX[d], ny = *y + kAheadY[d];
     if (ga > gs && ga > gb) {
-      nx = ax;
-      ny = ay;
+      j -= side;
+      gj = ga;
+      nx -= kSideX[d];
+      ny -= kSideY[d];
     } else if (gb > gs && gb > ga) {
-      nx = bx;
-      ny = by;
+      j += side;
+      gj = gb;
+      nx += kSideX[d];
+      ny += kSideY[d];
     }
     // The frame's marks stand for the test nx < 1 || ny < 1 || nx > w-2 ||
     // ny > h-2, in the same order of stop reasons.
-    const int j = Index(nx, ny);
     const uint8_t m = marks[j];
     if (m == kFrame) {
       *reason = StopReason::kBorder;
       return false;
     }
-    if (g[j] == 0) {
+    if (gj == 0) {
       *reason = StopReason::kZeroGradient;
       return false;
     }
@@ -383,7 +376,7 @@ struct ElsedDetector::Impl {
       if (gr.window.size() - gr.head >= static_cast<size_t>(opt.min_line_length)) {
         // Most windows fail: the residual alone decides before the line is
         // computed.
-        if (gr.fit.Mse() < opt.line_fit_error_threshold) {
+        if (gr.fit.MseBelow(opt.line_fit_error_threshold)) {
           gr.has_line = true;
           gr.Refit();
           for (size_t k = gr.head; k < gr.window.size(); ++k) {
@@ -809,6 +802,8 @@ struct ElsedDetector::Impl {
     w = gray.cols;
     h = gray.rows;
     if (w < 3 || h < 3) return;
+    ahead_offset[kDown] = w;
+    ahead_offset[kUp] = -w;
     if (opt.gaussian_ksize == 5 && opt.gaussian_sigma == 1.0) {
       // The published defaults: blur and gradients fused, bit for bit the
       // general path below.
