@@ -6,12 +6,12 @@
 #include <cstdio>
 #include <ctime>
 #include <iostream>
-#include <vector>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "lowvis/core/image.h"
+#include "lowvis/core/parallel.h"
 #include "lowvis/core/rng.h"
 #include "lowvis/core/timer.h"
 #include "lowvis/features/descriptor_extractor.h"
@@ -30,7 +30,10 @@ static double ThreadMs() {
   return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
-static double Median(const DescriptorExtractor& ex, const cv::Mat& img, const std::vector<cv::KeyPoint>& kps, int reps,
+static double Median(const DescriptorExtractor& ex,
+                     const cv::Mat& img,
+                     const std::vector<cv::KeyPoint>& kps,
+                     int reps,
                      bool wall = false) {
   std::vector<double> t;
   for (int r = 0; r < reps + 1; ++r) {
@@ -43,6 +46,79 @@ static double Median(const DescriptorExtractor& ex, const cv::Mat& img, const st
   }
   std::sort(t.begin(), t.end());
   return t[t.size() / 2];
+}
+
+// Interleaved scaling of a call at 1 thread against `threads` threads: each
+// timed call right after an untimed call of the same kind (steady state),
+// wall time, medians of 2 * reps; *best: the same ratio of the fastest calls
+// (noise on a shared host only slows calls down, so the fastest of many is the
+// least disturbed estimate of each side).
+template <class Call>
+static double InterleavedScaling(
+    const Call& call, int threads, int reps, double* ms1, double* msn, double* best = nullptr) {
+  std::vector<double> t1, tn;
+  for (int r = 0; r < 2 * reps + 1; ++r) {
+    for (int side = 0; side < 2; ++side) {
+      const int t = side == 0 ? 1 : threads;
+      call(t);
+      Timer timer;
+      call(t);
+      if (r > 0) (side == 0 ? t1 : tn).push_back(timer.ElapsedMs());
+    }
+  }
+  std::sort(t1.begin(), t1.end());
+  std::sort(tn.begin(), tn.end());
+  *ms1 = t1[t1.size() / 2];
+  *msn = tn[tn.size() / 2];
+  if (best != nullptr) *best = t1.front() / tn.front();
+  return *ms1 / *msn;
+}
+
+// Control workloads: perfectly parallel work (`parts` equal parts, no shared
+// data, no serial part) run through the same pool with the same protocol, so
+// their scaling is what this host gives two threads at that moment. "alu": a
+// dependent integer chain in registers; "l2": sums over a private 256 KiB
+// buffer per part (cache-resident loads, like the descriptors' image reads).
+static void ControlRows(int threads, int reps) {
+  const int parts = threads;
+  std::vector<std::vector<uint32_t>> buffers(static_cast<size_t>(parts),
+                                             std::vector<uint32_t>(size_t{64} * 1024));
+  for (size_t p = 0; p < buffers.size(); ++p) {
+    for (size_t i = 0; i < buffers[p].size(); ++i) buffers[p][i] = static_cast<uint32_t>(i * 2654435761u + p);
+  }
+  std::vector<uint64_t> sink(static_cast<size_t>(parts));
+  auto alu = [&](int t) {
+    ParallelFor(0, parts, t, [&](int p) {
+      uint64_t x = static_cast<uint64_t>(p) + 1;
+      for (int k = 0; k < 2000000 / parts; ++k) x = x * 6364136223846793005ULL + 1442695040888963407ULL;
+      sink[static_cast<size_t>(p)] = x;
+    });
+  };
+  auto l2 = [&](int t) {
+    ParallelFor(0, parts, t, [&](int p) {
+      uint64_t sum = 0;
+      const std::vector<uint32_t>& b = buffers[static_cast<size_t>(p)];
+      for (int pass = 0; pass < 48 / parts; ++pass) {
+        for (const uint32_t v : b) sum += v;
+      }
+      sink[static_cast<size_t>(p)] = sum;
+    });
+  };
+  double a1, an, ab, l1, ln, lb;
+  const double sa = InterleavedScaling(alu, threads, reps, &a1, &an, &ab);
+  const double sl = InterleavedScaling(l2, threads, reps, &l1, &ln, &lb);
+  std::printf(
+      "control, perfectly parallel (what this host gives %d threads now): alu %.2f ms -> %.2f ms, scaling "
+      "%.2fx (fastest calls %.2fx); l2 %.2f ms -> %.2f ms, scaling %.2fx (fastest calls %.2fx)\n",
+      threads,
+      a1,
+      an,
+      sa,
+      ab,
+      l1,
+      ln,
+      sl,
+      lb);
 }
 
 int main(int argc, char** argv) {
@@ -60,8 +136,15 @@ int main(int argc, char** argv) {
   const int reps = 15;
   const double orb = Median(*CreateDescriptorExtractor("orb"), img, kps, reps);
   const double sift = Median(*CreateDescriptorExtractor("sift"), img, kps, 5);
-  std::printf("%dx%d, %zu ORB keypoints, %d thread(s), %s\nopencv orb  %.2f ms\nopencv sift %.2f ms\n", img.cols,
-              img.rows, kps.size(), threads, threads == 1 ? "thread CPU time" : "wall time", orb, sift);
+  std::printf("%dx%d, %zu ORB keypoints, %d thread(s), %s\nopencv orb  %.2f ms\nopencv sift %.2f ms\n",
+              img.cols,
+              img.rows,
+              kps.size(),
+              threads,
+              threads == 1 ? "thread CPU time" : "wall time",
+              orb,
+              sift);
+  if (threads > 1) ControlRows(threads, reps);
   for (const std::string& name : LearnedDescriptorNames()) {
     std::unique_ptr<DescriptorExtractor> ex;
     LearnedDescriptorOptions o;
@@ -108,31 +191,33 @@ int main(int argc, char** argv) {
       } else {
         one = std::make_unique<HashSiftExtractor>(dynamic_cast<const HashSiftExtractor&>(*ex).table(), o1);
       }
-      // Interleaved, each timed call right after an untimed call of the same
-      // extractor (steady state), wall time on both sides.
-      std::vector<double> t1, tn;
-      for (int r = 0; r < 2 * reps + 1; ++r) {
-        for (int side = 0; side < 2; ++side) {
-          const DescriptorExtractor& e = side == 0 ? *one : *ex;
-          std::vector<cv::KeyPoint> k = kps;
-          cv::Mat d;
-          e.Compute(img, &k, &d);
-          k = kps;
-          Timer timer;
-          e.Compute(img, &k, &d);
-          if (r > 0) (side == 0 ? t1 : tn).push_back(timer.ElapsedMs());
-        }
-      }
-      std::sort(t1.begin(), t1.end());
-      std::sort(tn.begin(), tn.end());
-      const double ms1 = t1[t1.size() / 2], msn = tn[tn.size() / 2];
-      char buf[128];
-      std::snprintf(buf, sizeof(buf), "  interleaved: %d threads %.2f ms, 1 thread %.2f ms, scaling %.2fx",
-                    threads, msn, ms1, ms1 / msn);
+      auto call = [&](int t) {
+        const DescriptorExtractor& e = t == 1 ? *one : *ex;
+        std::vector<cv::KeyPoint> k = kps;
+        cv::Mat d;
+        e.Compute(img, &k, &d);
+      };
+      double ms1 = 0, msn = 0, best = 0;
+      InterleavedScaling(call, threads, reps, &ms1, &msn, &best);
+      char buf[160];
+      std::snprintf(
+          buf,
+          sizeof(buf),
+          "  interleaved: %d threads %.2f ms, 1 thread %.2f ms, scaling %.2fx (fastest calls %.2fx)",
+          threads,
+          msn,
+          ms1,
+          ms1 / msn,
+          best);
       scaling = buf;
     }
-    std::printf("%-13s %.2f ms  (%.2fx %s)%s%s\n", name.c_str(), ms, ms / (hs ? sift : orb), hs ? "sift" : "orb",
-                scaling.c_str(), HasEmbeddedTable(name) ? "" : "  [random table]");
+    std::printf("%-13s %.2f ms  (%.2fx %s)%s%s\n",
+                name.c_str(),
+                ms,
+                ms / (hs ? sift : orb),
+                hs ? "sift" : "orb",
+                scaling.c_str(),
+                HasEmbeddedTable(name) ? "" : "  [random table]");
   }
   return 0;
 }
