@@ -6,12 +6,13 @@
 // by 10-40 %, hits both sides alike.
 // Usage: elsed_ab JUMPS(0|1) REPS IMAGE...
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
+#include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/imgcodecs.hpp>
 
 #include "lowvis/lines/elsed.h"
 
@@ -19,8 +20,23 @@
 void* OldElsedCreate(bool jumps);
 size_t OldElsedDetect(void* handle, const cv::Mat& image);
 void OldElsedDestroy(void* handle);
+uint64_t OldElsedHash(void* handle);
 
 namespace {
+// FNV-1a over the bits of every endpoint coordinate and score, in order (as
+// OldElsedHash).
+uint64_t Hash(const lowvis::Segments& segments) {
+  uint64_t hash = 1469598103934665603ULL;
+  for (const auto& s : segments) {
+    for (const float v : {s.x0, s.y0, s.x1, s.y1, s.score}) {
+      uint32_t bits;
+      std::memcpy(&bits, &v, sizeof(bits));
+      hash = (hash ^ bits) * 1099511628211ULL;
+    }
+  }
+  return hash;
+}
+
 double ThreadMs() {
   timespec t;
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
@@ -50,6 +66,7 @@ int main(int argc, char** argv) {
   std::vector<double> ratio;
   double sum_old = 0, sum_new = 0;
   size_t count_old = 0, count_new = 0;
+  int differing = 0;  // images whose segments differ (bit for bit)
   for (int round = 0; round < 3; ++round) {
     for (const cv::Mat& m : images) {
       double t_old = 1e30, t_new = 1e30;
@@ -67,6 +84,7 @@ int main(int argc, char** argv) {
           }
         }
       }
+      if (round == 0 && OldElsedHash(old) != Hash(segments)) ++differing;
       ratio.push_back(t_new / t_old);
       sum_old += t_old;
       sum_new += t_new;
@@ -75,10 +93,21 @@ int main(int argc, char** argv) {
   OldElsedDestroy(old);
   std::sort(ratio.begin(), ratio.end());
   const double n = static_cast<double>(ratio.size());
-  std::printf("%s: old %.3f ms, new %.3f ms per image (fastest of %d, thread CPU time); new/old: total %.3f, "
-              "per-image median %.3f [quartiles %.3f-%.3f]; segments old %zu new %zu%s\n",
-              jumps ? "elsed" : "elsed-nj", sum_old / n, sum_new / n, reps, sum_new / sum_old,
-              ratio[ratio.size() / 2], ratio[ratio.size() / 4], ratio[ratio.size() * 3 / 4], count_old, count_new,
-              count_old == count_new ? "" : " (DIFFERENT)");
+  std::printf(
+      "%s: old %.3f ms, new %.3f ms per image (fastest of %d, thread CPU time); new/old: total %.3f, "
+      "per-image median %.3f [quartiles %.3f-%.3f]; segments old %zu new %zu%s; %s\n",
+      jumps ? "elsed" : "elsed-nj",
+      sum_old / n,
+      sum_new / n,
+      reps,
+      sum_new / sum_old,
+      ratio[ratio.size() / 2],
+      ratio[ratio.size() / 4],
+      ratio[ratio.size() * 3 / 4],
+      count_old,
+      count_new,
+      count_old == count_new ? "" : " (DIFFERENT)",
+      differing == 0 ? "every segment identical (bit for bit)"
+                     : ("segments differ on " + std::to_string(differing) + " images").c_str());
   return 0;
 }

@@ -284,6 +284,8 @@ struct ElsedDetector::Impl {
   std::vector<Px> stack;
   std::vector<Px> probe;
   std::vector<Px> seed;
+  std::vector<int32_t> val_x, val_y;  // pixels the final validation tests
+  std::vector<double> val_dot;        // |gradient . normal| at their projections
   Grower grower;
   Segments* out = nullptr;
   int w = 0, h = 0;
@@ -601,35 +603,40 @@ struct ElsedDetector::Impl {
 
   // Final validation on gradient orientation; returns the salience score or
   // -1, and the mean |gradient . normal| over the tested pixels in `reference`.
-  int ValidationScore(const Grower& gr, double* reference) const {
+  int ValidationScore(const Grower& gr, double* reference) {
     const size_t n = gr.Inliers();
     const size_t skip = std::min(static_cast<size_t>(opt.validation_endpoint_skip), n / 10);
-    int inliers = 0, outliers = 0;
-    double sum_normal = 0;
-    auto test = [&](const Px& p) {
-      const double d = gr.Distance(p.x, p.y);
-      const double qx = std::clamp(p.x - d * gr.nx, 0.0, static_cast<double>(w - 1));
-      const double qy = std::clamp(p.y - d * gr.ny, 0.0, static_cast<double>(h - 1));
-      double gx, gy;
-      GradientAt(qx, qy, &gx, &gy);
-      const double dot = gx * gr.nx + gy * gr.ny;
-      const double cross = gx * gr.ny - gy * gr.nx;
-      sum_normal += std::abs(dot);
-      if ((gx != 0 || gy != 0) && std::abs(cross) <= tan_validation * std::abs(dot)) {
-        ++inliers;
-      } else {
-        ++outliers;
-      }
-    };
+    // The tested pixels in drawing order from the segment's start, then the
+    // kernel (AVX2 where the CPU has it) on all of them at once.
+    val_x.clear();
+    val_y.clear();
     size_t k = 0;
     for (auto it = gr.front.rbegin(); it != gr.front.rend(); ++it, ++k) {
-      if (k >= skip && k + skip < n) test(*it);
+      if (k >= skip && k + skip < n) {
+        val_x.push_back(it->x);
+        val_y.push_back(it->y);
+      }
     }
     for (const Px& p : gr.back) {
-      if (k >= skip && k + skip < n) test(p);
+      if (k >= skip && k + skip < n) {
+        val_x.push_back(p.x);
+        val_y.push_back(p.y);
+      }
       ++k;
     }
-    const int tested = inliers + outliers;
+    const int tested = static_cast<int>(val_x.size());
+    val_dot.resize(val_x.size());
+    internal::ValidationLine line;
+    line.cx = gr.cx;
+    line.cy = gr.cy;
+    line.nx = gr.nx;
+    line.ny = gr.ny;
+    line.tan_tolerance = tan_validation;
+    const int inliers =
+        internal::ValidateOrientation(grad, val_x.data(), val_y.data(), tested, line, val_dot.data());
+    const int outliers = tested - inliers;
+    double sum_normal = 0;  // in the order of the pixels, as one pass would sum it
+    for (const double v : val_dot) sum_normal += v;
     *reference = tested > 0 ? sum_normal / tested : 0;
     return inliers > outliers ? inliers : -1;
   }

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstring>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -122,6 +124,78 @@ TEST(ElsedKernels, DefaultBlurGivesTheSegmentsOfAnOpenCvBlurredImageWithoutBlur)
     EXPECT_EQ(fused[i].y1, reference[i].y1) << i;
     EXPECT_EQ(fused[i].score, reference[i].score) << i;
   }
+}
+
+// A ramp I = 3x has Sobel dx = 4 * (3 * 2) = 24 and dy = 0 away from the left
+// and right columns: against a vertical line every pixel has |g . n| = 24 and
+// is an inlier; against a line at 45 degrees |g . n| = 24 / sqrt(2) and the
+// gradient is 45 degrees off the normal, far outside a 0.15 rad tolerance.
+TEST(ElsedKernels, ValidationOfARampAgainstHandComputedValues) {
+  cv::Mat ramp(20, 40, CV_8U);
+  for (int y = 0; y < ramp.rows; ++y) {
+    for (int x = 0; x < ramp.cols; ++x) ramp.at<uint8_t>(y, x) = static_cast<uint8_t>(3 * x);
+  }
+  internal::GradientPlanes planes;
+  internal::ComputeGradients(ramp, 30, &planes);
+  std::vector<int32_t> xs, ys;
+  for (int y = 2; y < 18; ++y) {
+    xs.push_back(20 + (y % 3) - 1);  // pixels within 1 px of the line x = 20
+    ys.push_back(y);
+  }
+  const int n = static_cast<int>(xs.size());
+  std::vector<double> abs_dot(xs.size());
+  internal::ValidationLine vertical;
+  vertical.cx = 20;
+  vertical.cy = 10;
+  vertical.nx = 1;
+  vertical.ny = 0;
+  vertical.tan_tolerance = std::tan(0.15);
+  EXPECT_EQ(internal::ValidateOrientation(planes, xs.data(), ys.data(), n, vertical, abs_dot.data()), n);
+  for (int k = 0; k < n; ++k) EXPECT_EQ(abs_dot[static_cast<size_t>(k)], 24.0) << k;
+  internal::ValidationLine diagonal = vertical;
+  diagonal.nx = diagonal.ny = std::sqrt(0.5);
+  EXPECT_EQ(internal::ValidateOrientation(planes, xs.data(), ys.data(), n, diagonal, abs_dot.data()), 0);
+  for (int k = 0; k < n; ++k) EXPECT_NEAR(abs_dot[static_cast<size_t>(k)], 24.0 * std::sqrt(0.5), 1e-9) << k;
+}
+
+// The dispatched kernel (AVX2 on CPUs that have it) gives the scalar path's
+// counts and values bit for bit: random lines through a noise image's
+// gradients, pixels up to 3 px off the line and outside the image (clamped
+// projections), every count from 0 to 23 (the 4-wide loop's tails).
+TEST(ElsedKernels, ValidationKernelEqualsTheScalarPathBitForBit) {
+  cv::RNG rng(11);
+  cv::Mat noise(61, 97, CV_8U), blurred;
+  rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(noise, blurred, cv::Size(5, 5), 1.0);
+  internal::GradientPlanes planes;
+  internal::ComputeGradients(blurred, 30, &planes);
+  int compared = 0, with_inliers = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const double angle = rng.uniform(0.0, CV_PI);
+    internal::ValidationLine line;
+    line.cx = rng.uniform(-5.0, 101.0);
+    line.cy = rng.uniform(-5.0, 65.0);
+    line.nx = -std::sin(angle);
+    line.ny = std::cos(angle);
+    line.tan_tolerance = std::tan(rng.uniform(0.05, 0.6));
+    const int n = trial % 24;
+    std::vector<int32_t> xs, ys;
+    for (int k = 0; k < n; ++k) {
+      const double t = rng.uniform(-60.0, 60.0), off = rng.uniform(-3.0, 3.0);
+      xs.push_back(static_cast<int32_t>(std::lround(line.cx + t * line.ny + off * line.nx)));
+      ys.push_back(static_cast<int32_t>(std::lround(line.cy - t * line.nx + off * line.ny)));
+    }
+    std::vector<double> fast(static_cast<size_t>(n) + 1, -1.0), slow(static_cast<size_t>(n) + 1, -1.0);
+    const int a = internal::ValidateOrientation(planes, xs.data(), ys.data(), n, line, fast.data());
+    const int b = internal::ValidateOrientationScalar(planes, xs.data(), ys.data(), n, line, slow.data());
+    ASSERT_EQ(a, b) << "trial " << trial;
+    ASSERT_EQ(std::memcmp(fast.data(), slow.data(), fast.size() * sizeof(double)), 0) << "trial " << trial;
+    EXPECT_EQ(fast[static_cast<size_t>(n)], -1.0) << "wrote past n, trial " << trial;
+    compared += n;
+    with_inliers += a > 0;
+  }
+  EXPECT_GT(compared, 4000);
+  EXPECT_GT(with_inliers, 50);  // the inlier test is exercised, not only its rejections
 }
 
 }  // namespace

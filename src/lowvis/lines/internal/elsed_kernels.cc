@@ -4,6 +4,8 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "lowvis/core/cpu.h"
+
 // The two image-wide passes are compiled twice, for AVX2 and for the
 // baseline ISA, and the loader picks one for this CPU (GCC target_clones
 // through an ifunc): the int16 loops then run 16 lanes wide instead of 8.
@@ -366,6 +368,56 @@ void SortAnchors(const GradientPlanes& planes, AnchorSortBuffers* buffers, std::
     }
     i = j;
   }
+}
+
+int ValidateOrientationScalar(const GradientPlanes& planes,
+                              const int32_t* x,
+                              const int32_t* y,
+                              int n,
+                              const ValidationLine& line,
+                              double* abs_dot) {
+  const int w = planes.width, h = planes.height;
+  const int16_t* dx = planes.dx.data();
+  const int16_t* dy = planes.dy.data();
+  int inliers = 0;
+  for (int k = 0; k < n; ++k) {
+    const double d = line.nx * (x[k] - line.cx) + line.ny * (y[k] - line.cy);
+    const double qx = std::clamp(x[k] - d * line.nx, 0.0, static_cast<double>(w - 1));
+    const double qy = std::clamp(y[k] - d * line.ny, 0.0, static_cast<double>(h - 1));
+    const int x0 = std::min(static_cast<int>(qx), w - 2);
+    const int y0 = std::min(static_cast<int>(qy), h - 2);
+    const double fx = qx - x0, fy = qy - y0;
+    const int i = y0 * w + x0;
+    auto bilinear = [&](const int16_t* plane) {
+      const double top = plane[i] + fx * (plane[i + 1] - plane[i]);
+      const double bottom = plane[i + w] + fx * (plane[i + w + 1] - plane[i + w]);
+      return top + fy * (bottom - top);
+    };
+    const double gx = bilinear(dx), gy = bilinear(dy);
+    const double dot = gx * line.nx + gy * line.ny;
+    const double cross = gx * line.ny - gy * line.nx;
+    abs_dot[k] = std::abs(dot);
+    if ((gx != 0 || gy != 0) && std::abs(cross) <= line.tan_tolerance * std::abs(dot)) ++inliers;
+  }
+  return inliers;
+}
+
+int ValidateOrientation(const GradientPlanes& planes,
+                        const int32_t* x,
+                        const int32_t* y,
+                        int n,
+                        const ValidationLine& line,
+                        double* abs_dot) {
+  int done = 0, inliers = 0;
+#ifdef LOWVIS_ELSED_X86_KERNELS
+  static const bool avx2 = GetCpuFeatures().avx2;
+  if (avx2 && n >= 4) {
+    done = n & ~3;
+    inliers = ValidateOrientationAvx2(
+        planes.dx.data(), planes.dy.data(), planes.width, planes.height, x, y, done, line, abs_dot);
+  }
+#endif
+  return inliers + ValidateOrientationScalar(planes, x + done, y + done, n - done, line, abs_dot + done);
 }
 
 }  // namespace lowvis::internal

@@ -5,6 +5,8 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "lowvis/lines/internal/elsed_validate.h"
+
 namespace lowvis::internal {
 
 // Gradient planes of one image, row-major with stride `width`.
@@ -89,5 +91,26 @@ struct AnchorSortBuffers {
 // order. Every key is invariant under 90-degree rotations of the image about
 // its centre, so the drawing order (which anchor starts a chain) is too.
 void SortAnchors(const GradientPlanes& planes, AnchorSortBuffers* buffers, std::vector<int32_t>* anchors);
+
+// For each pixel (x[k], y[k]), k < n: projects it onto the line, clamps the
+// projection to [0, width-1] x [0, height-1], interpolates dx and dy
+// bilinearly there and writes |g . n| to abs_dot[k]. Returns how many pixels
+// have a gradient g != 0 within the tolerance of the normal
+// (|g x n| <= tan_tolerance |g . n|). Needs planes of at least 2x2. On CPUs
+// with AVX2, four pixels at a time, bit for bit the values of the scalar path
+// (the same IEEE operations in the same order, no fused multiply-add).
+int ValidateOrientation(const GradientPlanes& planes,
+                        const int32_t* x,
+                        const int32_t* y,
+                        int n,
+                        const ValidationLine& line,
+                        double* abs_dot);
+// The portable scalar path of ValidateOrientation (tests compare the two).
+int ValidateOrientationScalar(const GradientPlanes& planes,
+                              const int32_t* x,
+                              const int32_t* y,
+                              int n,
+                              const ValidationLine& line,
+                              double* abs_dot);
 
 }  // namespace lowvis::internal
