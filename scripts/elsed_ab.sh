@@ -29,9 +29,12 @@ git -C "$root" archive "$rev" src | tar -x -C "$out/old"
 flags=(-O3 -DNDEBUG -fPIC -std=c++17 $(pkg-config --cflags opencv4))
 objs=()
 for f in src/lowvis/lines/elsed.cc src/lowvis/lines/internal/elsed_kernels.cc src/lowvis/core/image.cc \
-         src/lowvis/core/error.cc; do
+         src/lowvis/core/error.cc src/lowvis/core/cpu.cc src/lowvis/lines/internal/elsed_validate_avx2.cc; do
+  [ -f "$out/old/$f" ] || continue  # files a revision does not have yet
   o="$out/old_$(basename "$f").o"
-  g++ "${flags[@]}" -Dlowvis=lowvis_old -I"$out/old/src" -c "$out/old/$f" -o "$o"
+  extra=()
+  case "$f" in *_avx2.cc) extra=(-mavx2) ;; esac  # as src/lowvis/lines/CMakeLists.txt
+  g++ "${flags[@]}" "${extra[@]}" -Dlowvis=lowvis_old -I"$out/old/src" -c "$out/old/$f" -o "$o"
   objs+=("$o")
 done
 g++ "${flags[@]}" -Dlowvis=lowvis_old -I"$out/old/src" -c "$root/bench/tools/elsed_ab_old.cc" -o "$out/old_side.o"

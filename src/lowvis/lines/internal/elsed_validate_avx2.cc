@@ -4,6 +4,8 @@
 // enable FMA, so nothing is contracted.
 #include <immintrin.h>
 
+#include <cstring>
+
 #include "lowvis/lines/internal/elsed_validate.h"
 
 namespace lowvis::internal {
@@ -24,12 +26,15 @@ int ValidateOrientationAvx2(const int16_t* dx,
   const __m256d xmax = _mm256_set1_pd(w - 1), ymax = _mm256_set1_pd(h - 1);
   const __m256d sign = _mm256_set1_pd(-0.0);
   const __m128i w2 = _mm_set1_epi32(w - 2), h2 = _mm_set1_epi32(h - 2), wv = _mm_set1_epi32(w);
-  // The 32 bits at plane + idx hold plane[idx] (low half) and plane[idx + 1].
-  auto pair = [](const int16_t* plane, __m128i idx) {
-    return _mm_i32gather_epi32(reinterpret_cast<const int*>(plane), idx, 2);
+  // The 32 bits at plane + i hold plane[i] (low half) and plane[i + 1]. Four
+  // scalar loads: faster than vpgatherdd on the AMD cores measured.
+  auto pair = [](const int16_t* plane, const int32_t* i, int offset) {
+    int32_t v[4];
+    for (int k = 0; k < 4; ++k) std::memcpy(&v[k], plane + i[k] + offset, sizeof(int32_t));
+    return _mm_set_epi32(v[3], v[2], v[1], v[0]);
   };
-  auto bilinear = [&](const int16_t* plane, __m128i idx, __m256d fx, __m256d fy) {
-    const __m128i t = pair(plane, idx), b = pair(plane, _mm_add_epi32(idx, wv));
+  auto bilinear = [&](const int16_t* plane, const int32_t* idx, __m256d fx, __m256d fy) {
+    const __m128i t = pair(plane, idx, 0), b = pair(plane, idx, w);
     const __m128i t0 = _mm_srai_epi32(_mm_slli_epi32(t, 16), 16), t1 = _mm_srai_epi32(t, 16);
     const __m128i b0 = _mm_srai_epi32(_mm_slli_epi32(b, 16), 16), b1 = _mm_srai_epi32(b, 16);
     // plane[i] + fx * (plane[i + 1] - plane[i]), the difference in integers.
@@ -55,7 +60,8 @@ int ValidateOrientationAvx2(const int16_t* dx,
     const __m128i y0 = _mm_min_epi32(_mm256_cvttpd_epi32(qy), h2);
     const __m256d fx = _mm256_sub_pd(qx, _mm256_cvtepi32_pd(x0));
     const __m256d fy = _mm256_sub_pd(qy, _mm256_cvtepi32_pd(y0));
-    const __m128i idx = _mm_add_epi32(_mm_mullo_epi32(y0, wv), x0);
+    alignas(16) int32_t idx[4];
+    _mm_store_si128(reinterpret_cast<__m128i*>(idx), _mm_add_epi32(_mm_mullo_epi32(y0, wv), x0));
     const __m256d gx = bilinear(dx, idx, fx, fy);
     const __m256d gy = bilinear(dy, idx, fx, fy);
     const __m256d dot = _mm256_add_pd(_mm256_mul_pd(gx, nx), _mm256_mul_pd(gy, ny));
