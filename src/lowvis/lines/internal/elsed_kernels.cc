@@ -339,9 +339,15 @@ void SortAnchors(const GradientPlanes& planes, AnchorSortBuffers* buffers, std::
   // ascending distance to the image centre, which rotations by 90 degrees
   // about the centre (cv::rotate) keep. What is tied even then (in practice
   // only in images symmetric under the rotation) keeps the scan order.
+  // p / w by a double division, exact for 0 <= p < 2^31 (a fractional
+  // quotient lies at least 1/w, relatively 1/p >= 2^-31, below the next
+  // integer, far more than its rounding error of 2^-53) and several times
+  // cheaper than idiv here.
+  const double wd = w;
   auto centre_key = [&](int32_t p) {
-    const int64_t cx = 2 * static_cast<int64_t>(p % w) - (w - 1);
-    const int64_t cy = 2 * static_cast<int64_t>(p / w) - (h - 1);
+    const int row = static_cast<int>(static_cast<double>(p) / wd);
+    const int64_t cx = 2 * static_cast<int64_t>(p - row * w) - (w - 1);
+    const int64_t cy = 2 * static_cast<int64_t>(row) - (h - 1);
     return static_cast<uint64_t>(cx * cx + cy * cy);
   };
   const uint64_t* sorted = in;
