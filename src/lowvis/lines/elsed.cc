@@ -98,14 +98,18 @@ constexpr int kAheadY[4] = {0, 0, 1, -1};
 constexpr int kSideX[4] = {0, 0, 1, 1};
 constexpr int kSideY[4] = {1, 1, 0, 0};
 
-// Pixel states in the drawing mask.
-constexpr uint8_t kFree = 0;     // not drawn
-constexpr uint8_t kEdge = 1;     // drawn, not a segment inlier
-constexpr uint8_t kSegment = 2;  // segment inlier
-constexpr uint8_t kProbe = 3;    // temporarily held while a jump is tested
-constexpr uint8_t kFrame = 4;    // the image's outer 1-pixel frame: never drawn
+// Pixel states in the drawing mask. An enum, not uint8_t: stores through an
+// unsigned char may alias any object, so every mark written in the walk would
+// force the compiler to reload the grower's and the detector's fields.
+enum Mark : uint8_t {
+  kFree = 0,     // not drawn
+  kEdge = 1,     // drawn, not a segment inlier
+  kSegment = 2,  // segment inlier
+  kProbe = 3,    // temporarily held while a jump is tested
+  kFrame = 4,    // the image's outer 1-pixel frame: never drawn
+};
 // Free for the side choice of Step(): the frame counts as undrawn there.
-inline bool Undrawn(uint8_t m) { return (m & 3) == 0; }
+inline bool Undrawn(Mark m) { return (m & 3) == 0; }
 
 struct Px {
   Px() = default;
@@ -277,7 +281,7 @@ struct ElsedDetector::Impl {
   cv::Mat blurred;
   internal::BlurRows blur_rows;
   internal::GradientPlanes grad;
-  std::vector<uint8_t> marks;
+  std::vector<Mark> marks;
   std::vector<int32_t> anchors;
   std::vector<uint8_t> anchor_flags;
   internal::AnchorSortBuffers anchor_sort;
@@ -339,7 +343,7 @@ struct ElsedDetector::Impl {
     }
     // The frame's marks stand for the test nx < 1 || ny < 1 || nx > w-2 ||
     // ny > h-2, in the same order of stop reasons.
-    const uint8_t m = marks[j];
+    const Mark m = marks[j];
     if (m == kFrame) {
       *reason = StopReason::kBorder;
       return false;
