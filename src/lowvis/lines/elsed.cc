@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdint>
 #include <opencv2/imgproc.hpp>
+#include <utility>
+#include <vector>
 
 #include "lowvis/core/error.h"
 #include "lowvis/core/image.h"
@@ -288,8 +290,9 @@ struct ElsedDetector::Impl {
   std::vector<Px> stack;
   std::vector<Px> probe;
   std::vector<Px> seed;
-  std::vector<int32_t> val_x, val_y;  // pixels the final validation tests
-  std::vector<double> val_dot;        // |gradient . normal| at their projections
+  std::vector<int32_t> val_x, val_y;               // pixels the final validation tests
+  std::vector<double> val_dot;                     // |gradient . normal| at their projections
+  std::vector<std::pair<float, Segment>> ordered;  // (length, segment) while sorting the output
   Grower grower;
   Segments* out = nullptr;
   int w = 0, h = 0;
@@ -848,15 +851,20 @@ struct ElsedDetector::Impl {
       if (marks[a] == kFree) DrawFromAnchor(a);
     }
     out = nullptr;
-    std::sort(segments->begin(), segments->end(), [](const Segment& l, const Segment& r) {
+    // Descending score, then length (computed once per segment, not per
+    // comparison), then the coordinates.
+    ordered.clear();
+    for (const Segment& sg : *segments) ordered.emplace_back(sg.Length(), sg);
+    std::sort(ordered.begin(), ordered.end(), [](const auto& lp, const auto& rp) {
+      const Segment &l = lp.second, &r = rp.second;
       if (l.score != r.score) return l.score > r.score;
-      const float ll = l.Length(), lr = r.Length();
-      if (ll != lr) return ll > lr;
+      if (lp.first != rp.first) return lp.first > rp.first;
       if (l.x0 != r.x0) return l.x0 < r.x0;
       if (l.y0 != r.y0) return l.y0 < r.y0;
       if (l.x1 != r.x1) return l.x1 < r.x1;
       return l.y1 < r.y1;
     });
+    for (size_t k = 0; k < ordered.size(); ++k) (*segments)[k] = ordered[k].second;
   }
 };
 
