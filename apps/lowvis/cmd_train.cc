@@ -43,6 +43,7 @@ struct TrainArgs {
   double gamma = 0;
   double hard_negatives = 0;
   int remine_every = 16;
+  int threshold_steps = 1;
   double positive_weight = 0.5;
   bool youden = false;
   double tilt = 1.0;
@@ -70,6 +71,8 @@ std::string Command(const TrainArgs& a) {
   if (a.method == "beblid" && a.hard_negatives > 0) {
     c += " --hard-negatives " + Num(a.hard_negatives) + " --remine-every " + std::to_string(a.remine_every);
   }
+  if (a.method == "beblid" && a.threshold_steps != 1)
+    c += " --threshold-steps " + std::to_string(a.threshold_steps);
   if (a.method == "hashsift") c += " --steps " + std::to_string(a.steps);
   if (a.lr > 0) c += " --lr " + Num(a.lr);
   if (a.gamma > 0) c += " --gamma " + Num(a.gamma);
@@ -77,13 +80,19 @@ std::string Command(const TrainArgs& a) {
 }
 
 nlohmann::json ScoresJson(const PatchScores& s) {
-  return {{"fpr95", s.fpr95}, {"verification_ap", s.verification_ap}, {"matching_map", s.matching_map},
-          {"positives", s.positives}, {"negatives", s.negatives}, {"groups", s.groups}};
+  return {{"fpr95", s.fpr95},
+          {"verification_ap", s.verification_ap},
+          {"matching_map", s.matching_map},
+          {"positives", s.positives},
+          {"negatives", s.negatives},
+          {"groups", s.groups}};
 }
 
 int RunTrain(const TrainArgs& a) {
-  if (a.bits != 256 && a.bits != 512) throw UsageError("--bits: expected 256 or 512, got " + std::to_string(a.bits));
-  if (a.holdout_every == 1 || a.holdout_every < 0) throw UsageError("--holdout-every: expected 0 (none) or >= 2");
+  if (a.bits != 256 && a.bits != 512)
+    throw UsageError("--bits: expected 256 or 512, got " + std::to_string(a.bits));
+  if (a.holdout_every == 1 || a.holdout_every < 0)
+    throw UsageError("--holdout-every: expected 0 (none) or >= 2");
   if (!a.force && std::filesystem::exists(a.out)) {
     throw IoError(a.out, "exists (use --force to replace it)");
   }
@@ -123,8 +132,8 @@ int RunTrain(const TrainArgs& a) {
   const PatchSet train_set = MinePatches(train, a.seed, m);
   PatchSet val_set;
   if (!held.empty()) val_set = MinePatches(held, a.seed + 1000, m);
-  std::cerr << "  " << train_set.size() << " training patches, " << val_set.size()
-            << " held-out patches (" << Num(total.ElapsedMs() / 1000.0) << " s)\n";
+  std::cerr << "  " << train_set.size() << " training patches, " << val_set.size() << " held-out patches ("
+            << Num(total.ElapsedMs() / 1000.0) << " s)\n";
   TrainingOptions o;
   o.bits = a.bits;
   o.seed = a.seed;
@@ -134,6 +143,7 @@ int RunTrain(const TrainArgs& a) {
   if (a.gamma > 0) o.gamma = a.gamma;
   o.hard_negatives = a.hard_negatives;
   o.remine_every = a.remine_every;
+  o.threshold_steps = a.threshold_steps;
   o.positive_weight = a.positive_weight;
   o.youden = a.youden;
   o.steps = a.steps;
@@ -161,8 +171,8 @@ int RunTrain(const TrainArgs& a) {
   }
   WriteTextOutput(a.out, text, a.force);
   const double seconds = total.ElapsedMs() / 1000.0;
-  std::cout << name << ": wrote " << a.out << " in " << Num(seconds) << " s (training "
-            << Num(log.seconds) << " s)\n";
+  std::cout << name << ": wrote " << a.out << " in " << Num(seconds) << " s (training " << Num(log.seconds)
+            << " s)\n";
   nlohmann::json history = nlohmann::json::array();
   for (const auto& [it, s] : log.validation) {
     nlohmann::json e = ScoresJson(s);
@@ -172,8 +182,8 @@ int RunTrain(const TrainArgs& a) {
   if (!log.validation.empty()) {
     const PatchScores& s = log.validation.back().second;
     std::cout << "Held-out validation (" << held.size() << " images): FPR95 " << Num(s.fpr95)
-              << ", verification AP " << Num(s.verification_ap) << ", matching mAP "
-              << Num(s.matching_map) << "\n";
+              << ", verification AP " << Num(s.verification_ap) << ", matching mAP " << Num(s.matching_map)
+              << "\n";
   }
   std::cout << "Reproduce: " << command << "\n";
   if (!a.manifest.empty()) {
@@ -217,14 +227,18 @@ void AddTrainCommand(CLI::App& app, Action* action) {
       ->required()
       ->check(CLI::IsMember({"beblid", "bad", "hashsift"}));
   cmd->add_option("--images", a->images, "Image files or directories (searched recursively)")->required();
-  cmd->add_option("--bits", a->bits, "Descriptor length")->check(CLI::IsMember({256, 512}))->capture_default_str();
+  cmd->add_option("--bits", a->bits, "Descriptor length")
+      ->check(CLI::IsMember({256, 512}))
+      ->capture_default_str();
   cmd->add_option("--out", a->out, "Output table file (data/descriptors format)")->required();
   cmd->add_option("--seed", a->seed, "Seed of every random choice")->capture_default_str();
-  cmd->add_option("--pairs", a->pairs,
+  cmd->add_option("--pairs",
+                  a->pairs,
                   "BEBLID: positive pairs (plus 4x negatives, default 12000); BAD: triplets per bit "
                   "(default 10000); HashSIFT: triplets per step (default 256)");
   cmd->add_option("--threads", a->threads, "Threads (0 = all)")->capture_default_str();
-  cmd->add_option("--holdout-every", a->holdout_every,
+  cmd->add_option("--holdout-every",
+                  a->holdout_every,
                   "Hold out images 0, K, 2K, ... of each directory's sorted list (and of the sorted "
                   "image files given one by one) for validation (0 = none)")
       ->capture_default_str();
@@ -232,26 +246,37 @@ void AddTrainCommand(CLI::App& app, Action* action) {
   cmd->add_option("--max-keypoints", a->max_keypoints, "ORB keypoints per view")->capture_default_str();
   cmd->add_option("--points-per-image", a->points_per_image, "Reference keypoints kept per image")
       ->capture_default_str();
-  cmd->add_option("--candidates", a->candidates, "BEBLID/BAD: random point pairs per bit (x box sizes; default 100)");
+  cmd->add_option(
+      "--candidates", a->candidates, "BEBLID/BAD: random point pairs per bit (x box sizes; default 100)");
   cmd->add_option("--steps", a->steps, "HashSIFT: gradient steps")->capture_default_str();
   cmd->add_option("--lr", a->lr, "BAD: softplus slope (0.04); HashSIFT: Adam step (0.003)");
   cmd->add_option("--gamma", a->gamma, "BEBLID: shared weak-learner weight (default 2.8 / bits)");
-  cmd->add_option("--hard-negatives", a->hard_negatives,
-                  "BEBLID: fraction of the negatives re-mined as the hardest of 256 under the descriptor so far")
+  cmd->add_option(
+         "--hard-negatives",
+         a->hard_negatives,
+         "BEBLID: fraction of the negatives re-mined as the hardest of 256 under the descriptor so far")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
-  cmd->add_option("--positive-weight", a->positive_weight,
+  cmd->add_option("--positive-weight",
+                  a->positive_weight,
                   "BEBLID: share of the initial pair weight on the positives (0.5 = balanced; 0.2 = the "
                   "paper's matching models)")
       ->check(CLI::Range(0.01, 0.99))
       ->capture_default_str();
-  cmd->add_flag("--youden", a->youden,
-               "BEBLID: select each weak learner by Youden's index (TPR - FPR with the weights normalised "
-               "per class) instead of the weighted accuracy");
+  cmd->add_flag("--youden",
+                a->youden,
+                "BEBLID: select each weak learner by Youden's index (TPR - FPR with the weights normalised "
+                "per class) instead of the weighted accuracy");
   cmd->add_option("--remine-every", a->remine_every, "BEBLID: bits between re-minings of the hard negatives")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  cmd->add_option("--tilt", a->tilt,
+  cmd->add_option("--threshold-steps",
+                  a->threshold_steps,
+                  "BEBLID: weak-learner thresholds per gray level of the box-mean difference (BAD uses 10)")
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
+  cmd->add_option("--tilt",
+                  a->tilt,
                   "Mining: largest affine tilt of the warps (2 = 60 degrees out of plane; 1 = none)")
       ->check(CLI::Range(1.0, 8.0))
       ->capture_default_str();

@@ -1,7 +1,7 @@
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <filesystem>
-
-#include <gtest/gtest.h>
 
 #include "lowvis/eval/data.h"
 #include "lowvis/train/patch_eval.h"
@@ -22,8 +22,10 @@ bool Images(std::vector<std::string>* train, std::vector<std::string>* held_out)
   return true;
 }
 
-const std::vector<BoxFeature> kGoldenBad = {
-    {14, 19, 15, 20, 3, -2.15f}, {10, 23, 17, 15, 3, -38.55f}, {16, 8, 14, 18, 6, 7.15f}, {20, 15, 26, 11, 5, -4.05f}};
+const std::vector<BoxFeature> kGoldenBad = {{14, 19, 15, 20, 3, -2.15f},
+                                            {10, 23, 17, 15, 3, -38.55f},
+                                            {16, 8, 14, 18, 6, 7.15f},
+                                            {20, 15, 26, 11, 5, -4.05f}};
 
 MiningOptions SmallMining(int threads) {
   MiningOptions m;
@@ -148,6 +150,34 @@ TEST(Training, BeblidYoudenSelectionIgnoresTheClassShareOfTheWeight) {
   EXPECT_FALSE(first_features(false, 0.5, nullptr) == first_features(false, 0.2, nullptr));
   EXPECT_LT(log.validation.back().second.fpr95, 0.5);
   EXPECT_GT(log.validation.back().second.verification_ap, 0.5) << "chance is 1/6";
+}
+
+// --threshold-steps: BEBLID's weak-learner thresholds lie on the grid of
+// 1/steps gray levels (half-way between response levels), 1 by default.
+TEST(Training, BeblidThresholdsLieOnTheChosenGrid) {
+  std::vector<std::string> train, held;
+  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  const PatchSet tr = MinePatches(train, 3, SmallMining(2));
+  auto off_grid = [](const BoxTable& t, int steps) {  // thresholds not at (k + 0.5) / steps
+    int n = 0;
+    for (const BoxFeature& f : t.features) {
+      const double k = f.threshold * steps - 0.5;
+      if (std::abs(k - std::round(k)) > 1e-3) ++n;
+    }
+    return n;
+  };
+  TrainingOptions o = SmallTraining(2);
+  TrainingLog log;
+  const BoxTable coarse = TrainBeblid(tr, nullptr, o, &log);
+  EXPECT_EQ(off_grid(coarse, 1), 0);
+  o.threshold_steps = 10;
+  const BoxTable fine = TrainBeblid(tr, nullptr, o, &log);
+  EXPECT_EQ(off_grid(fine, 10), 0);
+  EXPECT_GT(off_grid(fine, 1), 0) << "the finer grid is used";
+  o.threshold_steps = 0;
+  EXPECT_THROW(o.Validate(), std::invalid_argument);
+  o.threshold_steps = 101;
+  EXPECT_THROW(o.Validate(), std::invalid_argument);
 }
 
 TEST(Training, HashSiftLossDecreasesAndSeparatesHeldOut) {

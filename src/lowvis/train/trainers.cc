@@ -1,16 +1,15 @@
 #include "lowvis/train/trainers.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
-#include <stdexcept>
-#include <utility>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
 #include <map>
 #include <numeric>
-
-#include <Eigen/Dense>
+#include <stdexcept>
+#include <utility>
 
 #include "lowvis/core/error.h"
 #include "lowvis/core/parallel.h"
@@ -29,8 +28,11 @@ void TrainingOptions::Validate() const {
   LOWVIS_CHECK_ARG(candidate_pairs >= 1, "candidate_pairs", ">= 1", candidate_pairs);
   LOWVIS_CHECK_ARG(gamma >= 0, "gamma", ">= 0", gamma);
   LOWVIS_CHECK_ARG(hard_negatives >= 0 && hard_negatives <= 1, "hard_negatives", "in [0, 1]", hard_negatives);
-  LOWVIS_CHECK_ARG(positive_weight > 0 && positive_weight < 1, "positive_weight", "in (0, 1)", positive_weight);
+  LOWVIS_CHECK_ARG(
+      positive_weight > 0 && positive_weight < 1, "positive_weight", "in (0, 1)", positive_weight);
   LOWVIS_CHECK_ARG(remine_every >= 1, "remine_every", ">= 1", remine_every);
+  LOWVIS_CHECK_ARG(
+      threshold_steps >= 1 && threshold_steps <= 100, "threshold_steps", "in [1, 100]", threshold_steps);
   LOWVIS_CHECK_ARG(triplets >= 10, "triplets", ">= 10", triplets);
   LOWVIS_CHECK_ARG(negative_candidates >= 1, "negative_candidates", ">= 1", negative_candidates);
   LOWVIS_CHECK_ARG(lr > 0, "lr", "> 0", lr);
@@ -51,8 +53,15 @@ class Progress {
     const int width = 30, fill = total_ > 0 ? width * done / total_ : width;
     std::string bar(static_cast<size_t>(fill), '=');
     bar.resize(static_cast<size_t>(width), ' ');
-    std::fprintf(stderr, "\r%s [%s] %d/%d  %.0fs elapsed, ETA %.0fs  %s   ", what_.c_str(), bar.c_str(), done,
-                 total_, el, eta, note.c_str());
+    std::fprintf(stderr,
+                 "\r%s [%s] %d/%d  %.0fs elapsed, ETA %.0fs  %s   ",
+                 what_.c_str(),
+                 bar.c_str(),
+                 done,
+                 total_,
+                 el,
+                 eta,
+                 note.c_str());
     if (done >= total_) std::fprintf(stderr, "\n");
     std::fflush(stderr);
   }
@@ -70,7 +79,8 @@ class Progress {
 
 std::string ScoresText(const PatchScores& s) {
   char buf[160];
-  std::snprintf(buf, sizeof(buf), "val FPR95 %.3f AP %.3f mAP %.3f", s.fpr95, s.verification_ap, s.matching_map);
+  std::snprintf(
+      buf, sizeof(buf), "val FPR95 %.3f AP %.3f mAP %.3f", s.fpr95, s.verification_ap, s.matching_map);
   return buf;
 }
 
@@ -129,8 +139,11 @@ void PatchIntegral(const cv::Mat& patches, int i, int32_t* I) {
 }
 
 // resp[c * n + k] = round(Q * response of candidate c on patch idx[k]).
-void ComputeResponses(const cv::Mat& patches, const std::vector<int>& idx, const std::vector<Candidate>& cands,
-                      int threads, std::vector<int16_t>* resp) {
+void ComputeResponses(const cv::Mat& patches,
+                      const std::vector<int>& idx,
+                      const std::vector<Candidate>& cands,
+                      int threads,
+                      std::vector<int16_t>* resp) {
   const int n = static_cast<int>(idx.size()), nc = static_cast<int>(cands.size());
   resp->assign(static_cast<size_t>(n) * static_cast<size_t>(nc), 0);
   constexpr int kTile = 64;
@@ -145,7 +158,8 @@ void ComputeResponses(const cv::Mat& patches, const std::vector<int>& idx, const
         const Candidate& cd = cands[static_cast<size_t>(c)];
         const int32_t s1 = I[cd.o1[3]] - I[cd.o1[1]] - I[cd.o1[2]] + I[cd.o1[0]];
         const int32_t s2 = I[cd.o2[3]] - I[cd.o2[1]] - I[cd.o2[2]] + I[cd.o2[0]];
-        out[static_cast<size_t>(c) * n] = static_cast<int16_t>(std::floor(static_cast<float>(s1 - s2) * cd.scale + 0.5f));
+        out[static_cast<size_t>(c) * n] =
+            static_cast<int16_t>(std::floor(static_cast<float>(s1 - s2) * cd.scale + 0.5f));
       }
     }
   });
@@ -214,8 +228,8 @@ int CodeHamming(const cv::Mat& codes, int i, int j) {
 // The best threshold of one candidate from its score differences per
 // response bin: the running sum base + diff[0..t] is scanned for its maximum
 // (`maximise`) or minimum; the threshold is the bin minus `offset`.
-std::pair<double, int> BestThreshold(const std::vector<double>& diff, double base, int bins, int offset,
-                                     bool maximise) {
+std::pair<double, int> BestThreshold(
+    const std::vector<double>& diff, double base, int bins, int offset, bool maximise) {
   double acc = base, best = maximise ? -1e300 : 1e300;
   int bt = 0;
   for (int t = 0; t < bins - 1; ++t) {
@@ -231,8 +245,11 @@ std::pair<double, int> BestThreshold(const std::vector<double>& diff, double bas
 // The index of the best candidate (by `score`, higher when `maximise`) whose
 // feature with its threshold is not selected yet; std::runtime_error when
 // every candidate is (the pool is too small for the bits asked for).
-size_t PickCandidate(const std::vector<Candidate>& cands, const std::vector<int>& best_t,
-                     const std::vector<double>& score, const std::vector<BoxFeature>& selected, float q,
+size_t PickCandidate(const std::vector<Candidate>& cands,
+                     const std::vector<int>& best_t,
+                     const std::vector<double>& score,
+                     const std::vector<BoxFeature>& selected,
+                     float q,
                      bool maximise) {
   int bc = -1;
   for (size_t c = 0; c < cands.size(); ++c) {
@@ -265,7 +282,9 @@ PatchPairs ValidationPairs(const PatchSet& set, uint64_t seed) {
   return SamplePairs(set, pos, 5 * pos, seed);
 }
 
-BoxTable TrainBeblid(const PatchSet& train, const PatchSet* validation, const TrainingOptions& o,
+BoxTable TrainBeblid(const PatchSet& train,
+                     const PatchSet* validation,
+                     const TrainingOptions& o,
                      TrainingLog* log) {
   o.Validate();
   LOWVIS_CHECK_ARG(log != nullptr, "log", "non-null", "nullptr");
@@ -284,8 +303,9 @@ BoxTable TrainBeblid(const PatchSet& train, const PatchSet* validation, const Tr
   for (int k = 0; k < negatives; ++k) {
     const int a = pool[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(pool.size()) - 1))];
     const std::vector<int>& same = pool_by_image[train.image[static_cast<size_t>(a)]];
-    const int b = k % 2 == 0 ? same[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(same.size()) - 1))]
-                             : pool[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(pool.size()) - 1))];
+    const int b = k % 2 == 0
+                      ? same[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(same.size()) - 1))]
+                      : pool[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(pool.size()) - 1))];
     if (train.point[static_cast<size_t>(a)] == train.point[static_cast<size_t>(b)]) continue;
     pairs.a.push_back(a);
     pairs.b.push_back(b);
@@ -306,7 +326,8 @@ BoxTable TrainBeblid(const PatchSet& train, const PatchSet* validation, const Tr
   std::vector<double> w(static_cast<size_t>(np)), w0;
   const int npos = static_cast<int>(std::count(pairs.label.begin(), pairs.label.end(), 1));
   const double wp = o.positive_weight;
-  for (int i = 0; i < np; ++i) w[static_cast<size_t>(i)] = pairs.label[static_cast<size_t>(i)] > 0 ? wp / npos : (1 - wp) / (np - npos);
+  for (int i = 0; i < np; ++i)
+    w[static_cast<size_t>(i)] = pairs.label[static_cast<size_t>(i)] > 0 ? wp / npos : (1 - wp) / (np - npos);
   w0 = w;
   const double gamma = o.gamma > 0 ? o.gamma : 2.8 / o.bits;
   // Hard negatives: the last `hard` pairs, re-mined under the current codes.
@@ -327,8 +348,9 @@ BoxTable TrainBeblid(const PatchSet& train, const PatchSet* validation, const Tr
       const std::vector<int>& same = by_image[train.image[static_cast<size_t>(a)]];
       std::vector<int>& cn = cand_neg[static_cast<size_t>(h)];
       for (int k = 0; k < o.negative_candidates; ++k) {
-        const int c = k % 2 == 0 ? same[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(same.size()) - 1))]
-                                 : rng.UniformInt(0, P - 1);
+        const int c = k % 2 == 0
+                          ? same[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(same.size()) - 1))]
+                          : rng.UniformInt(0, P - 1);
         if (train.point[static_cast<size_t>(c)] != train.point[static_cast<size_t>(a)]) cn.push_back(c);
       }
     }
@@ -353,14 +375,15 @@ BoxTable TrainBeblid(const PatchSet& train, const PatchSet* validation, const Tr
     double sum = 0;
     for (int i = 0; i < np; ++i) {
       const int d = CodeHamming(codes, pairs.a[static_cast<size_t>(i)], pairs.b[static_cast<size_t>(i)]);
-      w[static_cast<size_t>(i)] = w0[static_cast<size_t>(i)] *
-                                  std::exp(-gamma * pairs.label[static_cast<size_t>(i)] * (bits_so_far - 2.0 * d));
+      w[static_cast<size_t>(i)] =
+          w0[static_cast<size_t>(i)] *
+          std::exp(-gamma * pairs.label[static_cast<size_t>(i)] * (bits_so_far - 2.0 * d));
       sum += w[static_cast<size_t>(i)];
     }
     for (double& x : w) x /= sum;
     return std::log(sum);
   };
-  constexpr int kQ = 1, kOff = 255 * kQ, kBins = 2 * kOff + 1;
+  const int kQ = o.threshold_steps, kOff = 255 * kQ, kBins = 2 * kOff + 1;
   PatchPairs val_pairs;
   if (validation) val_pairs = ValidationPairs(*validation, o.seed + 7);
   std::vector<BoxFeature> selected;
@@ -414,7 +437,8 @@ BoxTable TrainBeblid(const PatchSet& train, const PatchSet* validation, const Tr
     const int t = best_t[bc];
     double sum = 0, loss = 0;
     for (int i = 0; i < np; ++i) {
-      const int ha = r[pa[static_cast<size_t>(i)]] <= t ? 1 : -1, hb = r[pb[static_cast<size_t>(i)]] <= t ? 1 : -1;
+      const int ha = r[pa[static_cast<size_t>(i)]] <= t ? 1 : -1,
+                hb = r[pb[static_cast<size_t>(i)]] <= t ? 1 : -1;
       w[static_cast<size_t>(i)] *= std::exp(-gamma * pairs.label[static_cast<size_t>(i)] * ha * hb);
       sum += w[static_cast<size_t>(i)];
     }
@@ -429,7 +453,8 @@ BoxTable TrainBeblid(const PatchSet& train, const PatchSet* validation, const Tr
     }
     log->loss.push_back(loss);
     if (validation && ((it + 1) % o.validate_every == 0 || it + 1 == o.bits)) {
-      const PatchScores s = EvaluatePatchDescriptors(PartialBoxDescriptors(*validation, selected), *validation, val_pairs, o.threads);
+      const PatchScores s = EvaluatePatchDescriptors(
+          PartialBoxDescriptors(*validation, selected), *validation, val_pairs, o.threads);
       log->validation.push_back({it + 1, s});
       note = ScoresText(s);
       progress.Line("beblid bit " + std::to_string(it + 1) + ": " + note);
@@ -440,7 +465,10 @@ BoxTable TrainBeblid(const PatchSet& train, const PatchSet* validation, const Tr
   return MakeTable("beblid", o.bits, selected);
 }
 
-BoxTable TrainBad(const PatchSet& train, const PatchSet* validation, const TrainingOptions& o, TrainingLog* log) {
+BoxTable TrainBad(const PatchSet& train,
+                  const PatchSet* validation,
+                  const TrainingOptions& o,
+                  TrainingLog* log) {
   o.Validate();
   LOWVIS_CHECK_ARG(log != nullptr, "log", "non-null", "nullptr");
   Timer timer;
@@ -481,7 +509,8 @@ BoxTable TrainBad(const PatchSet& train, const PatchSet* validation, const Train
   for (int it = 0; it < o.bits; ++it) {
     // Triplets with their negative pools (drawn on this thread for determinism).
     for (int t = 0; t < T; ++t) {
-      const std::vector<int>& g = *groups[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(groups.size()) - 1))];
+      const std::vector<int>& g =
+          *groups[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(groups.size()) - 1))];
       const int x = rng.UniformInt(0, static_cast<int>(g.size()) - 1);
       int y = rng.UniformInt(0, static_cast<int>(g.size()) - 2);
       if (y >= x) ++y;
@@ -491,11 +520,16 @@ BoxTable TrainBad(const PatchSet& train, const PatchSet* validation, const Train
       cn.clear();
       const std::vector<int>& same = by_image[train.image[static_cast<size_t>(ta[static_cast<size_t>(t)])]];
       for (int k = 0; k < o.negative_candidates; ++k) {
-        const int c = k % 2 == 0 ? same[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(same.size()) - 1))]
-                                 : rng.UniformInt(0, P - 1);
-        if (train.point[static_cast<size_t>(c)] != train.point[static_cast<size_t>(ta[static_cast<size_t>(t)])]) cn.push_back(c);
+        const int c = k % 2 == 0
+                          ? same[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(same.size()) - 1))]
+                          : rng.UniformInt(0, P - 1);
+        if (train.point[static_cast<size_t>(c)] !=
+            train.point[static_cast<size_t>(ta[static_cast<size_t>(t)])])
+          cn.push_back(c);
       }
-      if (cn.empty()) cn.push_back(g[0] == ta[static_cast<size_t>(t)] ? (ta[static_cast<size_t>(t)] + 1) % P : (ta[static_cast<size_t>(t)] + 1) % P);
+      if (cn.empty())
+        cn.push_back(g[0] == ta[static_cast<size_t>(t)] ? (ta[static_cast<size_t>(t)] + 1) % P
+                                                        : (ta[static_cast<size_t>(t)] + 1) % P);
     }
     // Hard negatives and anchor swap under the current descriptor.
     std::vector<int> g_cur(static_cast<size_t>(T));  // d(a,p) - d(a,n)
@@ -539,7 +573,8 @@ BoxTable TrainBad(const PatchSet& train, const PatchSet* validation, const Train
       const int16_t* r = resp.data() + static_cast<size_t>(c) * n;
       for (int t = 0; t < T; ++t) {
         // Responses of a (0), p (1), n (2), sorted.
-        int q[3] = {r[pos[static_cast<size_t>(ta[static_cast<size_t>(t)])]], r[pos[static_cast<size_t>(tp[static_cast<size_t>(t)])]],
+        int q[3] = {r[pos[static_cast<size_t>(ta[static_cast<size_t>(t)])]],
+                    r[pos[static_cast<size_t>(tp[static_cast<size_t>(t)])]],
                     r[pos[static_cast<size_t>(tn[static_cast<size_t>(t)])]]};
         int ord[3] = {0, 1, 2};
         if (q[ord[1]] < q[ord[0]]) std::swap(ord[0], ord[1]);
@@ -548,7 +583,9 @@ BoxTable TrainBad(const PatchSet& train, const PatchSet* validation, const Train
         auto loss_of = [&](int odd) {  // only `odd` differs from the other two
           const int dp = (odd == 0 || odd == 1) ? 1 : 0, dn = (odd == 0 || odd == 2) ? 1 : 0;
           const int delta = dp - dn;
-          return delta > 0 ? Lp[static_cast<size_t>(t)] : delta < 0 ? Lm[static_cast<size_t>(t)] : L0[static_cast<size_t>(t)];
+          return delta > 0   ? Lp[static_cast<size_t>(t)]
+                 : delta < 0 ? Lm[static_cast<size_t>(t)]
+                             : L0[static_cast<size_t>(t)];
         };
         const double l1 = loss_of(ord[0]), l2 = loss_of(ord[2]), l0 = L0[static_cast<size_t>(t)];
         diff[static_cast<size_t>(q[ord[0]] + kOff)] += l1 - l0;
@@ -568,7 +605,8 @@ BoxTable TrainBad(const PatchSet& train, const PatchSet* validation, const Train
     // New bit for every training patch (exact extraction rule).
     AddBit(train, f, it, o.threads, &codes);
     if (validation && ((it + 1) % o.validate_every == 0 || it + 1 == o.bits)) {
-      const PatchScores s = EvaluatePatchDescriptors(PartialBoxDescriptors(*validation, selected), *validation, val_pairs, o.threads);
+      const PatchScores s = EvaluatePatchDescriptors(
+          PartialBoxDescriptors(*validation, selected), *validation, val_pairs, o.threads);
       log->validation.push_back({it + 1, s});
       note = ScoresText(s);
       char buf[64];
@@ -581,7 +619,9 @@ BoxTable TrainBad(const PatchSet& train, const PatchSet* validation, const Train
   return MakeTable("bad", o.bits, selected);
 }
 
-HashSiftTable TrainHashSift(const PatchSet& train, const PatchSet* validation, const TrainingOptions& o,
+HashSiftTable TrainHashSift(const PatchSet& train,
+                            const PatchSet* validation,
+                            const TrainingOptions& o,
                             TrainingLog* log) {
   o.Validate();
   LOWVIS_CHECK_ARG(log != nullptr, "log", "non-null", "nullptr");
@@ -644,7 +684,8 @@ HashSiftTable TrainHashSift(const PatchSet& train, const PatchSet* validation, c
   for (int step = 0; step < o.steps; ++step) {
     std::vector<int> ia(static_cast<size_t>(B)), ip(static_cast<size_t>(B)), cn(static_cast<size_t>(NC));
     for (int t = 0; t < B; ++t) {
-      const std::vector<int>& g = *groups[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(groups.size()) - 1))];
+      const std::vector<int>& g =
+          *groups[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(groups.size()) - 1))];
       const int x = rng.UniformInt(0, static_cast<int>(g.size()) - 1);
       int y = rng.UniformInt(0, static_cast<int>(g.size()) - 2);
       if (y >= x) ++y;
@@ -670,7 +711,9 @@ HashSiftTable TrainHashSift(const PatchSet& train, const PatchSet* validation, c
       int best = -1;
       float bd = -1e30f;
       for (int k = 0; k < NC; ++k) {
-        if (train.point[static_cast<size_t>(cn[static_cast<size_t>(k)])] == train.point[static_cast<size_t>(ia[static_cast<size_t>(t)])]) continue;
+        if (train.point[static_cast<size_t>(cn[static_cast<size_t>(k)])] ==
+            train.point[static_cast<size_t>(ia[static_cast<size_t>(t)])])
+          continue;
         const float d = std::max(dots_a(k, t), dots_p(k, t));
         if (d > bd) {
           bd = d;
@@ -716,7 +759,8 @@ HashSiftTable TrainHashSift(const PatchSet& train, const PatchSet* validation, c
     vW = beta2 * vW + (1 - beta2) * gW.cwiseProduct(gW);
     mb = beta1 * mb + (1 - beta1) * gb;
     vb = beta2 * vb + (1 - beta2) * gb.cwiseProduct(gb);
-    const float c1 = 1 - std::pow(beta1, static_cast<float>(step + 1)), c2 = 1 - std::pow(beta2, static_cast<float>(step + 1));
+    const float c1 = 1 - std::pow(beta1, static_cast<float>(step + 1)),
+                c2 = 1 - std::pow(beta2, static_cast<float>(step + 1));
     const float lr = static_cast<float>(o.lr);
     W -= (lr * (mW / c1).array() / ((vW / c2).array().sqrt() + eps)).matrix();
     b -= (lr * (mb / c1).array() / ((vb / c2).array().sqrt() + eps)).matrix();

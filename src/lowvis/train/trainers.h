@@ -36,46 +36,54 @@
 namespace lowvis {
 
 struct TrainingOptions {
-  int bits = 256;               // 256 or 512
-  uint64_t seed = 1;            // every random choice
-  int threads = 0;              // 0 = all hardware threads
-  int pairs = 12000;            // positive pairs drawn from the training set (BEBLID: plus 4x negatives)
-  int candidate_pairs = 100;    // box: random point pairs per iteration (x all box sizes)
-  double gamma = 0;             // BEBLID shared weight (0 = 2.8 / bits)
-  double hard_negatives = 0;    // BEBLID: fraction of the negatives re-mined as the hardest of
-                                // negative_candidates under the current descriptor (0 = random only)
-  double positive_weight = 0.5;  // BEBLID: share of the initial weight on the positives (0.5 = class
-                                // balance; the paper's matching "-M" models: 20 % positives, uniform)
-  int remine_every = 16;        // BEBLID: bits between re-minings of the hard negatives
-  bool youden = false;          // BEBLID: select the weak learner by Youden's index (TPR - FPR
-                                // under the weights normalised per class) instead of the
-                                // weighted accuracy over both classes
-  int triplets = 10000;         // BAD: triplets per iteration
+  int bits = 256;                 // 256 or 512
+  uint64_t seed = 1;              // every random choice
+  int threads = 0;                // 0 = all hardware threads
+  int pairs = 12000;              // positive pairs drawn from the training set (BEBLID: plus 4x negatives)
+  int candidate_pairs = 100;      // box: random point pairs per iteration (x all box sizes)
+  double gamma = 0;               // BEBLID shared weight (0 = 2.8 / bits)
+  double hard_negatives = 0;      // BEBLID: fraction of the negatives re-mined as the hardest of
+                                  // negative_candidates under the current descriptor (0 = random only)
+  double positive_weight = 0.5;   // BEBLID: share of the initial weight on the positives (0.5 = class
+                                  // balance; the paper's matching "-M" models: 20 % positives, uniform)
+  int remine_every = 16;          // BEBLID: bits between re-minings of the hard negatives
+  int threshold_steps = 1;        // BEBLID: weak-learner thresholds per gray level of the box-mean
+                                  // difference (1: thresholds at k + 0.5; BAD uses 10)
+  bool youden = false;            // BEBLID: select the weak learner by Youden's index (TPR - FPR
+                                  // under the weights normalised per class) instead of the
+                                  // weighted accuracy over both classes
+  int triplets = 10000;           // BAD: triplets per iteration
   int negative_candidates = 256;  // BAD/HashSIFT: hard-negative pool per triplet
-  double lr = 0.04;             // BAD: softplus slope; HashSIFT: Adam step
-  int steps = 1500;             // HashSIFT: gradient steps
-  int batch = 256;              // HashSIFT: triplets per step
-  double margin = 0.2;          // HashSIFT: hinge margin on normalised relaxed distances
-  float sigma = 0.7f;           // HashSIFT: patch blur
-  int validate_every = 32;      // bits (box) or steps/16 (HashSIFT) between validation figures
-  bool progress = true;         // progress bar with ETA on stderr
+  double lr = 0.04;               // BAD: softplus slope; HashSIFT: Adam step
+  int steps = 1500;               // HashSIFT: gradient steps
+  int batch = 256;                // HashSIFT: triplets per step
+  double margin = 0.2;            // HashSIFT: hinge margin on normalised relaxed distances
+  float sigma = 0.7f;             // HashSIFT: patch blur
+  int validate_every = 32;        // bits (box) or steps/16 (HashSIFT) between validation figures
+  bool progress = true;           // progress bar with ETA on stderr
   void Validate() const;
 };
 
 struct TrainingLog {
-  std::vector<double> loss;          // training loss after each iteration/step
-  std::vector<double> loss_before;   // BAD: loss on the iteration's triplets before adding its bit
+  std::vector<double> loss;         // training loss after each iteration/step
+  std::vector<double> loss_before;  // BAD: loss on the iteration's triplets before adding its bit
   std::vector<std::pair<int, PatchScores>> validation;  // (iteration, held-out scores)
   double seconds = 0;
 };
 
 // `validation` may be null (no held-out figures).
-BoxTable TrainBeblid(const PatchSet& train, const PatchSet* validation, const TrainingOptions& options,
+BoxTable TrainBeblid(const PatchSet& train,
+                     const PatchSet* validation,
+                     const TrainingOptions& options,
                      TrainingLog* log);
-BoxTable TrainBad(const PatchSet& train, const PatchSet* validation, const TrainingOptions& options,
+BoxTable TrainBad(const PatchSet& train,
+                  const PatchSet* validation,
+                  const TrainingOptions& options,
                   TrainingLog* log);
-HashSiftTable TrainHashSift(const PatchSet& train, const PatchSet* validation,
-                            const TrainingOptions& options, TrainingLog* log);
+HashSiftTable TrainHashSift(const PatchSet& train,
+                            const PatchSet* validation,
+                            const TrainingOptions& options,
+                            TrainingLog* log);
 
 // Descriptors of the first features.size() bits on every patch of `set`
 // (padded with always-zero bits to 256 or 512).
