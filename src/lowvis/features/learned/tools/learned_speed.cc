@@ -76,9 +76,13 @@ static double InterleavedScaling(
 
 // Control workloads: perfectly parallel work (`parts` equal parts, no shared
 // data, no serial part) run through the same pool with the same protocol, so
-// their scaling is what this host gives two threads at that moment. "alu": a
-// dependent integer chain in registers; "l2": sums over a private 256 KiB
-// buffer per part (cache-resident loads, like the descriptors' image reads).
+// their scaling is what this host gives two threads at that moment. "chain":
+// one dependent integer multiply chain (latency-bound: it scales 2x even on
+// two hyperthreads of one core); "mul": eight independent chains, which keep
+// the core's multiplier busy every cycle (2x on two cores, about 1x on two
+// hyperthreads of one core); "l2": sums over a private 256 KiB buffer per
+// part (cache-resident loads, like the descriptors' image reads; hyperthreads
+// share the cache's bandwidth).
 static void ControlRows(int threads, int reps) {
   const int parts = threads;
   std::vector<std::vector<uint32_t>> buffers(static_cast<size_t>(parts),
@@ -87,11 +91,23 @@ static void ControlRows(int threads, int reps) {
     for (size_t i = 0; i < buffers[p].size(); ++i) buffers[p][i] = static_cast<uint32_t>(i * 2654435761u + p);
   }
   std::vector<uint64_t> sink(static_cast<size_t>(parts));
-  auto alu = [&](int t) {
+  auto chain = [&](int t) {
     ParallelFor(0, parts, t, [&](int p) {
       uint64_t x = static_cast<uint64_t>(p) + 1;
       for (int k = 0; k < 2000000 / parts; ++k) x = x * 6364136223846793005ULL + 1442695040888963407ULL;
       sink[static_cast<size_t>(p)] = x;
+    });
+  };
+  auto mul = [&](int t) {
+    ParallelFor(0, parts, t, [&](int p) {
+      uint64_t x[8];
+      for (int j = 0; j < 8; ++j) x[j] = static_cast<uint64_t>(p * 8 + j) + 1;
+      for (int k = 0; k < 500000 / parts; ++k) {
+        for (uint64_t& v : x) v = v * 6364136223846793005ULL + 1442695040888963407ULL;
+      }
+      uint64_t sum = 0;
+      for (const uint64_t v : x) sum ^= v;
+      sink[static_cast<size_t>(p)] = sum;
     });
   };
   auto l2 = [&](int t) {
@@ -104,21 +120,23 @@ static void ControlRows(int threads, int reps) {
       sink[static_cast<size_t>(p)] = sum;
     });
   };
-  double a1, an, ab, l1, ln, lb;
-  const double sa = InterleavedScaling(alu, threads, reps, &a1, &an, &ab);
+  double c1, cn, cb, m1, mn, mb, l1, ln, lb;
+  const double sc = InterleavedScaling(chain, threads, reps, &c1, &cn, &cb);
+  const double sm = InterleavedScaling(mul, threads, reps, &m1, &mn, &mb);
   const double sl = InterleavedScaling(l2, threads, reps, &l1, &ln, &lb);
   std::printf(
-      "control, perfectly parallel (what this host gives %d threads now): alu %.2f ms -> %.2f ms, scaling "
-      "%.2fx (fastest calls %.2fx); l2 %.2f ms -> %.2f ms, scaling %.2fx (fastest calls %.2fx)\n",
+      "control, perfectly parallel (what this host gives %d threads now): chain %.2f -> %.2f ms, %.2fx; "
+      "mul %.2f -> %.2f ms, %.2fx; l2 %.2f -> %.2f ms, %.2fx\n",
       threads,
-      a1,
-      an,
-      sa,
-      ab,
+      c1,
+      cn,
+      sc,
+      m1,
+      mn,
+      sm,
       l1,
       ln,
-      sl,
-      lb);
+      sl);
 }
 
 int main(int argc, char** argv) {
