@@ -87,8 +87,10 @@ namespace {
 
 #if defined(__GNUC__)
 #define LOWVIS_ELSED_INLINE inline __attribute__((always_inline))
+#define LOWVIS_PREFETCH(address) __builtin_prefetch(address)
 #else
 #define LOWVIS_ELSED_INLINE inline
+#define LOWVIS_PREFETCH(address) ((void)(address))
 #endif
 
 enum Dir : uint8_t { kRight = 0, kLeft = 1, kDown = 2, kUp = 3 };
@@ -770,7 +772,9 @@ struct ElsedDetector::Impl {
   }
 
   void DrawFromAnchor(int32_t a) {
-    const int ax = a % w, ay = a / w;
+    // a / w by an exact double division (see SortAnchors), cheaper than idiv.
+    const int ay = static_cast<int>(static_cast<double>(a) / static_cast<double>(w));
+    const int ax = a - ay * w;
     // The first direction follows the tangent (-dy, dx) (gradient turned by
     // 90 degrees) along the edge's axis, a choice that rotates with the image.
     const bool vertical_edge = grad.vertical[a] != 0;
@@ -847,7 +851,19 @@ struct ElsedDetector::Impl {
     internal::SortAnchors(grad, &anchor_sort, &anchors);
     out = segments;
     stack.clear();
-    for (const int32_t a : anchors) {
+    // The anchors lie scattered over the image in this order, so each one's
+    // mark, axis and gradient are cache misses: fetched a few anchors ahead.
+    constexpr size_t kPrefetchAhead = 4;
+    const size_t count = anchors.size();
+    for (size_t k = 0; k < count; ++k) {
+      if (k + kPrefetchAhead < count) {
+        const size_t p = static_cast<size_t>(anchors[k + kPrefetchAhead]);
+        LOWVIS_PREFETCH(marks.data() + p);
+        LOWVIS_PREFETCH(grad.vertical.data() + p);
+        LOWVIS_PREFETCH(grad.dx.data() + p);
+        LOWVIS_PREFETCH(grad.dy.data() + p);
+      }
+      const int32_t a = anchors[k];
       if (marks[a] == kFree) DrawFromAnchor(a);
     }
     out = nullptr;
