@@ -8,13 +8,13 @@
 #include <algorithm>
 #include <cstdint>
 #include <cstdio>
-#include <cstring>
 #include <ctime>
 #include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <vector>
 
 #include "lowvis/lines/elsed.h"
+#include "segment_hash.h"
 
 // From elsed_ab_old.cc, compiled with -Dlowvis=lowvis_old.
 void* OldElsedCreate(bool jumps);
@@ -23,20 +23,6 @@ void OldElsedDestroy(void* handle);
 uint64_t OldElsedHash(void* handle);
 
 namespace {
-// FNV-1a over the bits of every endpoint coordinate and score, in order (as
-// OldElsedHash).
-uint64_t Hash(const lowvis::Segments& segments) {
-  uint64_t hash = 1469598103934665603ULL;
-  for (const auto& s : segments) {
-    for (const float v : {s.x0, s.y0, s.x1, s.y1, s.score}) {
-      uint32_t bits;
-      std::memcpy(&bits, &v, sizeof(bits));
-      hash = (hash ^ bits) * 1099511628211ULL;
-    }
-  }
-  return hash;
-}
-
 double ThreadMs() {
   timespec t;
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
@@ -84,7 +70,7 @@ int main(int argc, char** argv) {
           }
         }
       }
-      if (round == 0 && OldElsedHash(old) != Hash(segments)) ++differing;
+      if (round == 0 && OldElsedHash(old) != HashSegments(segments)) ++differing;
       ratio.push_back(t_new / t_old);
       sum_old += t_old;
       sum_new += t_new;

@@ -650,27 +650,11 @@ struct ElsedDetector::Impl {
     return inliers > outliers ? inliers : -1;
   }
 
-  // The gradient at (x, y) in [0, w-1] x [0, h-1], bilinearly interpolated
-  // (the caller guarantees the range; images are at least 2x2 here).
-  void GradientAt(double x, double y, double* gx, double* gy) const {
-    const int x0 = std::min(static_cast<int>(x), w - 2);
-    const int y0 = std::min(static_cast<int>(y), h - 2);
-    const double fx = x - x0, fy = y - y0;
-    const int i = Index(x0, y0);
-    auto bilinear = [&](const std::vector<int16_t>& plane) {
-      const double top = plane[i] + fx * (plane[i + 1] - plane[i]);
-      const double bottom = plane[i + w] + fx * (plane[i + w + 1] - plane[i + w]);
-      return top + fy * (bottom - top);
-    };
-    *gx = bilinear(grad.dx);
-    *gy = bilinear(grad.dy);
-  }
-
   // |gradient . normal| at (x, y), bilinearly interpolated; 0 outside the image.
   [[nodiscard]] double NormalGradient(double x, double y, double nx, double ny) const {
     if (!(x >= 0 && y >= 0 && x <= w - 1 && y <= h - 1)) return 0;
     double gx, gy;
-    GradientAt(x, y, &gx, &gy);
+    internal::GradientAt(grad, x, y, &gx, &gy);
     return std::abs(gx * nx + gy * ny);
   }
 
@@ -772,8 +756,7 @@ struct ElsedDetector::Impl {
   }
 
   void DrawFromAnchor(int32_t a) {
-    // a / w by an exact double division (see SortAnchors), cheaper than idiv.
-    const int ay = static_cast<int>(static_cast<double>(a) / static_cast<double>(w));
+    const int ay = internal::RowOf(a, w);  // exact, cheaper than idiv
     const int ax = a - ay * w;
     // The first direction follows the tangent (-dy, dx) (gradient turned by
     // 90 degrees) along the edge's axis, a choice that rotates with the image.
@@ -857,7 +840,7 @@ struct ElsedDetector::Impl {
     const size_t count = anchors.size();
     for (size_t k = 0; k < count; ++k) {
       if (k + kPrefetchAhead < count) {
-        const size_t p = static_cast<size_t>(anchors[k + kPrefetchAhead]);
+        const auto p = static_cast<size_t>(anchors[k + kPrefetchAhead]);
         LOWVIS_PREFETCH(marks.data() + p);
         LOWVIS_PREFETCH(grad.vertical.data() + p);
         LOWVIS_PREFETCH(grad.dx.data() + p);

@@ -339,13 +339,8 @@ void SortAnchors(const GradientPlanes& planes, AnchorSortBuffers* buffers, std::
   // ascending distance to the image centre, which rotations by 90 degrees
   // about the centre (cv::rotate) keep. What is tied even then (in practice
   // only in images symmetric under the rotation) keeps the scan order.
-  // p / w by a double division, exact for 0 <= p < 2^31 (a fractional
-  // quotient lies at least 1/w, relatively 1/p >= 2^-31, below the next
-  // integer, far more than its rounding error of 2^-53) and several times
-  // cheaper than idiv here.
-  const double wd = w;
   auto centre_key = [&](int32_t p) {
-    const int row = static_cast<int>(static_cast<double>(p) / wd);
+    const int row = RowOf(p, w);
     const int64_t cx = 2 * static_cast<int64_t>(p - row * w) - (w - 1);
     const int64_t cy = 2 * static_cast<int64_t>(row) - (h - 1);
     return static_cast<uint64_t>(cx * cx + cy * cy);
@@ -383,23 +378,13 @@ int ValidateOrientationScalar(const GradientPlanes& planes,
                               const ValidationLine& line,
                               double* abs_dot) {
   const int w = planes.width, h = planes.height;
-  const int16_t* dx = planes.dx.data();
-  const int16_t* dy = planes.dy.data();
   int inliers = 0;
   for (int k = 0; k < n; ++k) {
     const double d = line.nx * (x[k] - line.cx) + line.ny * (y[k] - line.cy);
     const double qx = std::clamp(x[k] - d * line.nx, 0.0, static_cast<double>(w - 1));
     const double qy = std::clamp(y[k] - d * line.ny, 0.0, static_cast<double>(h - 1));
-    const int x0 = std::min(static_cast<int>(qx), w - 2);
-    const int y0 = std::min(static_cast<int>(qy), h - 2);
-    const double fx = qx - x0, fy = qy - y0;
-    const int i = y0 * w + x0;
-    auto bilinear = [&](const int16_t* plane) {
-      const double top = plane[i] + fx * (plane[i + 1] - plane[i]);
-      const double bottom = plane[i + w] + fx * (plane[i + w + 1] - plane[i + w]);
-      return top + fy * (bottom - top);
-    };
-    const double gx = bilinear(dx), gy = bilinear(dy);
+    double gx, gy;
+    GradientAt(planes, qx, qy, &gx, &gy);
     const double dot = gx * line.nx + gy * line.ny;
     const double cross = gx * line.ny - gy * line.nx;
     abs_dot[k] = std::abs(dot);

@@ -1,6 +1,8 @@
 // ELSED's image kernels, exposed for tests and Google Benchmark.
 #pragma once
 
+#include <algorithm>
+#include <cstddef>
 #include <cstdint>
 #include <opencv2/core.hpp>
 #include <vector>
@@ -91,6 +93,35 @@ struct AnchorSortBuffers {
 // order. Every key is invariant under 90-degree rotations of the image about
 // its centre, so the drawing order (which anchor starts a chain) is too.
 void SortAnchors(const GradientPlanes& planes, AnchorSortBuffers* buffers, std::vector<int32_t>* anchors);
+
+// The row of linear index p >= 0 in an image of width w: p / w by a double
+// division, exact for p < 2^31 (a fractional quotient lies at least 1/w,
+// relatively 1/p >= 2^-31, below the next integer, far more than its
+// rounding error of 2^-53) and several times cheaper than idiv.
+inline int RowOf(int32_t p, int w) {
+  return static_cast<int>(static_cast<double>(p) / static_cast<double>(w));
+}
+
+// dx and dy at (x, y) in [0, width-1] x [0, height-1], bilinearly
+// interpolated: with x0 = min(floor x, width-2) and fx = x - x0 (likewise in
+// y), top = d[i] + fx (d[i+1] - d[i]) with the difference in integers, bottom
+// the same one row down, and top + fy (bottom - top). Planes of at least 2x2;
+// the caller guarantees the range. The AVX2 validation path forms the same
+// values in the same order.
+inline void GradientAt(const GradientPlanes& planes, double x, double y, double* gx, double* gy) {
+  const int w = planes.width;
+  const int x0 = std::min(static_cast<int>(x), w - 2);
+  const int y0 = std::min(static_cast<int>(y), planes.height - 2);
+  const double fx = x - x0, fy = y - y0;
+  const size_t i = static_cast<size_t>(y0) * static_cast<size_t>(w) + static_cast<size_t>(x0);
+  auto bilinear = [&](const std::vector<int16_t>& plane) {
+    const double top = plane[i] + fx * (plane[i + 1] - plane[i]);
+    const double bottom = plane[i + w] + fx * (plane[i + w + 1] - plane[i + w]);
+    return top + fy * (bottom - top);
+  };
+  *gx = bilinear(planes.dx);
+  *gy = bilinear(planes.dy);
+}
 
 // For each pixel (x[k], y[k]), k < n: projects it onto the line, clamps the
 // projection to [0, width-1] x [0, height-1], interpolates dx and dy

@@ -1,6 +1,6 @@
 // AVX2 path of ValidateOrientation (compiled with -mavx2, called only when the
 // CPU has AVX2). Every value is formed by the same IEEE double operations, in
-// the same order, as in the scalar path (elsed_kernels.cc); -mavx2 does not
+// the same order, as in the scalar path (GradientAt in elsed_kernels.h); -mavx2 does not
 // enable FMA, so nothing is contracted.
 #include <immintrin.h>
 
@@ -45,8 +45,7 @@ int ValidateOrientationAvx2(const int16_t* dx,
     return _mm256_add_pd(top, _mm256_mul_pd(fy, _mm256_sub_pd(bottom, top)));
   };
   int inliers = 0;
-  int k = 0;
-  for (; k + 4 <= n; k += 4) {
+  for (int k = 0; k + 4 <= n; k += 4) {
     const __m256d px = _mm256_cvtepi32_pd(_mm_loadu_si128(reinterpret_cast<const __m128i*>(x + k)));
     const __m256d py = _mm256_cvtepi32_pd(_mm_loadu_si128(reinterpret_cast<const __m128i*>(y + k)));
     // d = nx (x - cx) + ny (y - cy); q = p - d n, clamped to the image (max and

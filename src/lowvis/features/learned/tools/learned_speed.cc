@@ -120,10 +120,10 @@ static void ControlRows(int threads, int reps) {
       sink[static_cast<size_t>(p)] = sum;
     });
   };
-  double c1, cn, cb, m1, mn, mb, l1, ln, lb;
-  const double sc = InterleavedScaling(chain, threads, reps, &c1, &cn, &cb);
-  const double sm = InterleavedScaling(mul, threads, reps, &m1, &mn, &mb);
-  const double sl = InterleavedScaling(l2, threads, reps, &l1, &ln, &lb);
+  double c1, cn, m1, mn, l1, ln;
+  const double sc = InterleavedScaling(chain, threads, reps, &c1, &cn);
+  const double sm = InterleavedScaling(mul, threads, reps, &m1, &mn);
+  const double sl = InterleavedScaling(l2, threads, reps, &l1, &ln);
   std::printf(
       "control, perfectly parallel (what this host gives %d threads now): chain %.2f -> %.2f ms, %.2fx; "
       "mul %.2f -> %.2f ms, %.2fx; l2 %.2f -> %.2f ms, %.2fx\n",
@@ -216,7 +216,7 @@ int main(int argc, char** argv) {
         e.Compute(img, &k, &d);
       };
       double ms1 = 0, msn = 0, best = 0;
-      InterleavedScaling(call, threads, reps, &ms1, &msn, &best);
+      const double scaled = InterleavedScaling(call, threads, reps, &ms1, &msn, &best);
       char buf[160];
       std::snprintf(
           buf,
@@ -225,7 +225,7 @@ int main(int argc, char** argv) {
           threads,
           msn,
           ms1,
-          ms1 / msn,
+          scaled,
           best);
       scaling = buf;
     }
