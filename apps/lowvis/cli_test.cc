@@ -559,6 +559,60 @@ TEST(Cli, EvalLinesJsonToStdout) {
   EXPECT_TRUE(Contains(r.err, "| detector")) << r.err.substr(0, 2000);
 }
 
+// The margins over ORB recomputed from the per-pair counts of the same run
+// (MMA@3 of a pair = correct / matches): the mean difference, inside its
+// bootstrap interval; the pooled "real" entry covers graf and HPatches.
+TEST(Cli, EvalMatchingMarginsOverOrbMatchThePerPairCounts) {
+  const std::string graf = (fs::path(DataRoot()) / "oxford_graf").string();
+  const std::string hp = (fs::path(DataRoot()) / "hpatches_samples").string();
+  if (!fs::is_directory(graf) || !fs::is_directory(hp)) {
+    GTEST_SKIP() << graf << " or " << hp << " is absent (set LOWVIS_DATA)";
+  }
+  TempDir dir;
+  const CliResult r =
+      RunCli({"eval", "matching", "--sequences", "graf,hpatches", "--descriptors", "orb,beblid-256", "--max", "500",
+              "--json", "-"},
+             dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  json doc;
+  ASSERT_NO_THROW(doc = json::parse(r.out)) << r.out.substr(0, 2000);
+  auto per_pair_mma = [&](const std::string& set, const std::string& desc) {
+    std::vector<double> v;
+    for (const json& e : doc["results"]) {
+      if (e["set"] != set || e["descriptor"] != desc) continue;
+      for (const json& p : e["per_pair"]) {
+        const int matches = p["matches"];
+        v.push_back(matches > 0 ? static_cast<double>(p["correct"].get<int>()) / matches : 0.0);
+      }
+    }
+    return v;
+  };
+  const json& margins = doc["margins_over_orb_mma3"];
+  std::vector<double> all_orb, all_beblid;
+  for (const std::string set : {"graf", "hpatches"}) {
+    const std::vector<double> orb = per_pair_mma(set, "orb"), beblid = per_pair_mma(set, "beblid-256");
+    ASSERT_EQ(orb.size(), beblid.size());
+    ASSERT_FALSE(orb.empty()) << set;
+    double sum = 0;
+    for (size_t i = 0; i < orb.size(); ++i) sum += beblid[i] - orb[i];
+    const json& m = margins[set]["beblid-256@orb"];
+    EXPECT_EQ(m["pairs"], static_cast<int>(orb.size())) << set;
+    EXPECT_NEAR(m["margin"].get<double>(), sum / orb.size(), 1e-9) << set;
+    EXPECT_LE(m["lo"].get<double>(), m["margin"].get<double>()) << set;
+    EXPECT_GE(m["hi"].get<double>(), m["margin"].get<double>()) << set;
+    EXPECT_LT(m["lo"].get<double>(), m["hi"].get<double>()) << set;
+    all_orb.insert(all_orb.end(), orb.begin(), orb.end());
+    all_beblid.insert(all_beblid.end(), beblid.begin(), beblid.end());
+  }
+  double sum = 0;
+  for (size_t i = 0; i < all_orb.size(); ++i) sum += all_beblid[i] - all_orb[i];
+  const json& pooled = margins["real"]["beblid-256@orb"];
+  EXPECT_EQ(pooled["pairs"], static_cast<int>(all_orb.size()));
+  EXPECT_NEAR(pooled["margin"].get<double>(), sum / all_orb.size(), 1e-9);
+  EXPECT_FALSE(margins["graf"].contains("orb@orb"));
+  EXPECT_TRUE(Contains(r.err, "margin over ORB at MMA@3")) << r.err.substr(0, 2000);
+}
+
 TEST(Cli, DemoWritesDrawingsAndRefusesToOverwrite) {
   if (!fs::is_directory(kSamples)) GTEST_SKIP() << kSamples << " is absent (apt install opencv-doc)";
   TempDir dir;

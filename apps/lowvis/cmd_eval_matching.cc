@@ -102,6 +102,42 @@ std::unique_ptr<DescriptorExtractor> MakeExtractor(const std::string& desc, cons
 
 std::string Pct(double v) { return FormatDouble(100.0 * v, 1); }
 
+// One descriptor's per-pair MMA at the correct-match threshold.
+struct PerPairMma {
+  std::string descriptor, detector;
+  std::vector<double> mma;
+};
+
+constexpr double kMarginConfidence = 0.95;
+constexpr int kMarginResamples = 20000;
+
+// A signed figure with 3 decimals; a value that rounds to zero prints as +0.000.
+std::string Signed(double v) {
+  const std::string t = FormatDouble(v, 3);
+  return t[0] == '-' ? t : "+" + t;
+}
+
+// The margin of every descriptor over ORB (orb@orb) at MMA@3 with its paired
+// bootstrap interval, as a Markdown section; JSON entries into `json` (by
+// descriptor@detector). Empty when orb@orb was not evaluated.
+std::string MarginTable(const std::vector<PerPairMma>& runs, const std::string& title, nlohmann::json* json) {
+  const auto orb = std::find_if(runs.begin(), runs.end(), [](const PerPairMma& r) {
+    return r.descriptor == "orb" && r.detector == "orb";
+  });
+  if (orb == runs.end() || orb->mma.empty()) return "";
+  MarkdownTable table({"descriptor", "detector", "MMA@3 margin over ORB", "95 % interval"});
+  for (const PerPairMma& r : runs) {
+    if (&r == &*orb) continue;
+    const MarginInterval m = PairedBootstrapMargin(r.mma, orb->mma, kMarginConfidence, kMarginResamples, 1);
+    table.AddRow({r.descriptor, r.detector, Signed(m.margin), "[" + Signed(m.lo) + ", " + Signed(m.hi) + "]"});
+    (*json)[r.descriptor + "@" + r.detector] = {{"pairs", m.pairs}, {"margin", m.margin}, {"lo", m.lo},
+                                                {"hi", m.hi}, {"confidence", kMarginConfidence}};
+  }
+  return "#### " + title + ": margin over ORB at MMA@3 (" + std::to_string(orb->mma.size()) +
+         " pairs; mean of the per-pair differences, 95 % paired bootstrap interval over the pairs, " +
+         std::to_string(kMarginResamples) + " resamples)\n\n" + table.ToString() + "\n";
+}
+
 int RunEvalMatching(const EvalMatchingArgs& args) {
   if (args.max <= 0) throw UsageError("--max: expected > 0, got " + std::to_string(args.max));
   const std::vector<std::string> descriptor_names = DescriptorExtractorNames();
@@ -129,7 +165,16 @@ int RunEvalMatching(const EvalMatchingArgs& args) {
   const HomographyOptions hopts;  // USAC, 3 px
   const MatchingMetricOptions metrics;
   nlohmann::json results = nlohmann::json::array();
+  nlohmann::json margins = nlohmann::json::object();
   std::ostringstream report;
+  // Per-pair MMA@3 of every descriptor, pooled over the sets of real images
+  // (all but the synthetic one) for the margins the descriptor papers quote.
+  std::vector<PerPairMma> real_runs;
+  std::vector<std::string> real_sets;
+  size_t correct_index = 0;
+  for (size_t t = 0; t < metrics.thresholds_px.size(); ++t) {
+    if (metrics.thresholds_px[t] == metrics.correct_px) correct_index = t;
+  }
   for (const std::string& set_name : args.sequences) {
     const PairSet set = LoadSet(set_name, args);
     if (set.pairs.empty()) {
@@ -144,6 +189,7 @@ int RunEvalMatching(const EvalMatchingArgs& args) {
     plot.y_label = "mean matching accuracy";
     plot.y_min = 0;
     plot.y_max = 1;
+    std::vector<PerPairMma> set_runs;
     for (const std::string& m : args.descriptors) {
       const auto [desc, det] = SplitMethod(m);
       const auto detector = CreateKeypointDetector(det, args.max);
@@ -153,6 +199,9 @@ int RunEvalMatching(const EvalMatchingArgs& args) {
         per_pair.push_back(EvaluateImagePair(*detector, *extractor, p, match, hopts, metrics));
       }
       const MatchingSummary s = SummarizeMatching(per_pair, metrics);
+      PerPairMma run{desc, det, {}};
+      for (const PairMatchingResult& r : per_pair) run.mma.push_back(r.mma[correct_index]);
+      set_runs.push_back(run);
       table.AddRow({desc, det, FormatDouble(s.keypoints, 0), FormatDouble(s.matches, 0),
                     FormatDouble(s.correct, 0), Pct(s.mma[0]), Pct(s.mma[2]), Pct(s.mma[4]), Pct(s.mma[9]),
                     Pct(s.matching_score), Pct(s.map), Pct(s.homography_acc[0]), Pct(s.homography_acc[1]),
@@ -184,11 +233,31 @@ int RunEvalMatching(const EvalMatchingArgs& args) {
     report << "### " << set.name << " (" << set.pairs.size() << " pairs, " << args.max
            << " keypoints, " << (args.mutual ? std::string("mutual NN") : "ratio " + FormatDouble(args.ratio, 2))
            << ")\n\n" << table.ToString() << "\n";
+    nlohmann::json set_margins = nlohmann::json::object();
+    report << MarginTable(set_runs, set.name, &set_margins);
+    if (!set_margins.empty()) margins[set.name] = set_margins;
+    if (set_name != "synthetic") {
+      real_sets.push_back(set.name);
+      if (real_runs.empty()) {
+        real_runs = set_runs;
+      } else {
+        for (size_t k = 0; k < real_runs.size(); ++k) {
+          real_runs[k].mma.insert(real_runs[k].mma.end(), set_runs[k].mma.begin(), set_runs[k].mma.end());
+        }
+      }
+    }
     if (!args.plot.empty()) {
       const std::string file = (fs::path(args.plot) / ("mma_" + set.name + ".png")).string();
       WriteImageOutput(file, RenderLinePlot(plot), args.force);
       report << "Plot: " << file << "\n\n";
     }
+  }
+  if (real_sets.size() > 1) {
+    std::string joined;
+    for (const std::string& n : real_sets) joined += (joined.empty() ? "" : " + ") + n;
+    nlohmann::json pooled = nlohmann::json::object();
+    report << MarginTable(real_runs, "all real pairs (" + joined + ")", &pooled);
+    if (!pooled.empty()) margins["real"] = pooled;
   }
   std::string command = "lowvis eval matching";
   if (!args.data.empty()) command += " --data " + args.data;
@@ -200,7 +269,8 @@ int RunEvalMatching(const EvalMatchingArgs& args) {
                "1 thread.\n\n"
             << report.str() << "Reproduce: " << command << "\n";
   to_stderr.Restore();
-  if (!args.json.empty()) WriteJsonOutput(args.json, {{"command", command}, {"results", results}}, args.force);
+  if (!args.json.empty()) WriteJsonOutput(
+        args.json, {{"command", command}, {"results", results}, {"margins_over_orb_mma3", margins}}, args.force);
   return kExitOk;
 }
 

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include "lowvis/core/error.h"
+#include "lowvis/core/rng.h"
 #include "lowvis/geometry/homography.h"
 
 namespace lowvis {
@@ -184,6 +186,46 @@ MatchingSummary SummarizeMatching(const std::vector<PairMatchingResult>& pairs,
   s.keypoints /= n;
   s.ms_per_image /= n;
   return s;
+}
+
+MarginInterval PairedBootstrapMargin(const std::vector<double>& a,
+                                     const std::vector<double>& b,
+                                     double confidence,
+                                     int resamples,
+                                     uint64_t seed) {
+  LOWVIS_CHECK_ARG(a.size() == b.size(), "b.size()", std::to_string(a.size()) + " (a.size())", b.size());
+  LOWVIS_CHECK_ARG(confidence > 0 && confidence < 1, "confidence", "a value in (0, 1)", confidence);
+  LOWVIS_CHECK_ARG(resamples >= 1, "resamples", ">= 1", resamples);
+  MarginInterval m;
+  m.pairs = static_cast<int>(a.size());
+  if (a.empty()) {
+    m.margin = m.lo = m.hi = std::numeric_limits<double>::quiet_NaN();
+    return m;
+  }
+  const size_t n = a.size();
+  std::vector<double> d(n);
+  double sum = 0;
+  for (size_t i = 0; i < n; ++i) {
+    d[i] = a[i] - b[i];
+    sum += d[i];
+  }
+  m.margin = sum / static_cast<double>(n);
+  Rng rng(seed);
+  std::vector<double> means(static_cast<size_t>(resamples));
+  for (double& mean : means) {
+    double s = 0;
+    for (size_t i = 0; i < n; ++i) s += d[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(n) - 1))];
+    mean = s / static_cast<double>(n);
+  }
+  std::sort(means.begin(), means.end());
+  // Nearest rank: the smallest value with at least a fraction q of the draws at or below it.
+  auto quantile = [&](double q) {
+    const auto rank = static_cast<size_t>(std::ceil(q * static_cast<double>(resamples) - 1e-9));
+    return means[std::clamp<size_t>(rank, 1, means.size()) - 1];
+  };
+  m.lo = quantile(0.5 * (1 - confidence));
+  m.hi = quantile(0.5 * (1 + confidence));
+  return m;
 }
 
 }  // namespace lowvis

@@ -89,4 +89,22 @@ struct MatchingSummary {
 MatchingSummary SummarizeMatching(const std::vector<PairMatchingResult>& pairs,
                                   const MatchingMetricOptions& options = {});
 
+// The mean over pairs of a[i] - b[i] (e.g. one descriptor's MMA@3 minus
+// ORB's on the same image pairs) with a paired percentile bootstrap
+// interval: `resamples` draws of the pairs with replacement (seeded), lo and
+// hi the nearest-rank (1 - confidence) / 2 and (1 + confidence) / 2
+// quantiles of the resampled means. Says how far a margin measured on a few
+// pairs can be trusted. Empty input: pairs 0 and NaN values.
+struct MarginInterval {
+  int pairs = 0;
+  double margin = 0;
+  double lo = 0;
+  double hi = 0;
+};
+MarginInterval PairedBootstrapMargin(const std::vector<double>& a,
+                                     const std::vector<double>& b,
+                                     double confidence = 0.95,
+                                     int resamples = 20000,
+                                     uint64_t seed = 1);
+
 }  // namespace lowvis

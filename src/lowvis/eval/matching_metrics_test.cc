@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -101,6 +102,46 @@ TEST(SummarizeMatching, AveragesAndCountsHomographySuccess) {
   EXPECT_DOUBLE_EQ(s.ms_per_image, 10.0);
   EXPECT_NEAR(s.matching_score, 0.3, 1e-12);
   EXPECT_EQ(SummarizeMatching({}, options).pairs, 0);
+}
+
+TEST(PairedBootstrapMargin, ConstantDifferenceHasAPointInterval) {
+  const std::vector<double> a = {0.5, 0.7, 0.2, 0.9}, b = {0.4, 0.6, 0.1, 0.8};
+  const MarginInterval m = PairedBootstrapMargin(a, b, 0.95, 500, 3);
+  EXPECT_EQ(m.pairs, 4);
+  EXPECT_NEAR(m.margin, 0.1, 1e-12);
+  EXPECT_NEAR(m.lo, 0.1, 1e-12);
+  EXPECT_NEAR(m.hi, 0.1, 1e-12);
+}
+
+// Differences of 0 and 1, ten each: a resampled mean is Binomial(20, 1/2) / 20,
+// whose 2.5 % and 97.5 % quantiles are 6/20 and 14/20 (P(X <= 5) = 0.021,
+// P(X <= 6) = 0.058, P(X <= 13) = 0.942, P(X <= 14) = 0.979), far enough from
+// 0.025 and 0.975 that 20000 draws always find them.
+TEST(PairedBootstrapMargin, BinaryDifferencesMatchTheBinomialQuantiles) {
+  std::vector<double> a(20, 0.0), b(20, 0.0);
+  for (int i = 0; i < 10; ++i) a[static_cast<size_t>(2 * i)] = 1.0;
+  for (uint64_t seed : {1u, 2u, 3u}) {
+    const MarginInterval m = PairedBootstrapMargin(a, b, 0.95, 20000, seed);
+    EXPECT_DOUBLE_EQ(m.margin, 0.5);
+    EXPECT_DOUBLE_EQ(m.lo, 0.30) << "seed " << seed;
+    EXPECT_DOUBLE_EQ(m.hi, 0.70) << "seed " << seed;
+  }
+  // A narrower confidence gives a narrower interval; the same seed, the same one.
+  const MarginInterval n50 = PairedBootstrapMargin(a, b, 0.5, 20000, 1);
+  EXPECT_GT(n50.lo, 0.30);
+  EXPECT_LT(n50.hi, 0.70);
+  const MarginInterval again = PairedBootstrapMargin(a, b, 0.5, 20000, 1);
+  EXPECT_EQ(again.lo, n50.lo);
+  EXPECT_EQ(again.hi, n50.hi);
+}
+
+TEST(PairedBootstrapMargin, EmptyAndInvalidInput) {
+  const MarginInterval e = PairedBootstrapMargin({}, {});
+  EXPECT_EQ(e.pairs, 0);
+  EXPECT_TRUE(std::isnan(e.margin));
+  EXPECT_THROW(PairedBootstrapMargin({1.0}, {1.0, 2.0}), std::invalid_argument);
+  EXPECT_THROW(PairedBootstrapMargin({1.0}, {1.0}, 1.0), std::invalid_argument);
+  EXPECT_THROW(PairedBootstrapMargin({1.0}, {1.0}, 0.95, 0), std::invalid_argument);
 }
 
 }  // namespace
