@@ -168,9 +168,12 @@ ImagePatches MineImage(const cv::Mat& gray, uint64_t seed, const MiningOptions& 
     out.view.push_back(0);
     out.point.push_back(static_cast<int>(k));
   }
+  // A view may match none of the kept points (a strong warp): its block has no
+  // rows, and is left out (a copy of a 0-row Mat is 0 x 0, which vconcat
+  // rejects).
   cv::Mat p;
   RectifyPatches(gray, sel, o.patch_scale, true, 1, &p);
-  blocks.push_back(p);
+  if (p.rows > 0) blocks.push_back(p.clone());
   for (int v = 0; v < o.views; ++v) {
     std::vector<cv::KeyPoint> vs;
     for (size_t k = 0; k < order.size(); ++k) {
@@ -181,9 +184,13 @@ ImagePatches MineImage(const cv::Mat& gray, uint64_t seed, const MiningOptions& 
       out.point.push_back(static_cast<int>(k));
     }
     RectifyPatches(views[static_cast<size_t>(v)], vs, o.patch_scale, true, 1, &p);
-    blocks.push_back(p.clone());
+    if (p.rows > 0) blocks.push_back(p.clone());
   }
-  cv::vconcat(blocks, out.patches);
+  if (blocks.empty()) {
+    out.patches = cv::Mat(0, 32, CV_8UC1);
+  } else {
+    cv::vconcat(blocks, out.patches);
+  }
   return out;
 }
 

@@ -1,7 +1,11 @@
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "lowvis/eval/data.h"
 #include "lowvis/train/patch_eval.h"
@@ -60,6 +64,35 @@ TEST(Training, MiningIsDeterministicAndHasPositives) {
   EXPECT_EQ(cv::norm(a.patches, b.patches, cv::NORM_L1), 0.0);
   const PatchPairs p = SamplePairs(a, 100, 500, 1);
   EXPECT_EQ(p.size(), 600);
+}
+
+// A warped view that matches none of the kept points (here: a small image
+// with few corners and strong tilts) adds no patches; it used to add a 0 x 0
+// block that made cv::vconcat throw (`lowvis train hashsift --seed 3` on the
+// shipped images failed so).
+TEST(Training, MiningSkipsAViewWithoutMatches) {
+  cv::Mat img(160, 160, CV_8U, cv::Scalar(90));
+  cv::rectangle(img, {40, 40}, {110, 100}, cv::Scalar(200), -1);
+  cv::circle(img, {60, 120}, 12, cv::Scalar(20), -1);
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("lowvis_mining_" + std::to_string(::getpid()) + ".png")).string();
+  ASSERT_TRUE(cv::imwrite(path, img));
+  MiningOptions o;
+  o.views = 4;
+  o.max_keypoints = 200;
+  o.max_points_per_image = 100;
+  o.max_tilt = 3.0;
+  o.threads = 1;
+  PatchSet set;
+  ASSERT_NO_THROW(set = MinePatches({path}, 7, o));
+  std::filesystem::remove(path);
+  std::vector<int> per_view(static_cast<size_t>(o.views) + 1, 0);
+  for (int v : set.view) ++per_view[static_cast<size_t>(v)];
+  EXPECT_GT(per_view[0], 0);
+  EXPECT_EQ(*std::min_element(per_view.begin() + 1, per_view.end()), 0) << "no view without matches: the case is not exercised";
+  EXPECT_GT(*std::max_element(per_view.begin() + 1, per_view.end()), 0);
+  EXPECT_EQ(set.patches.rows, 32 * set.size());
+  EXPECT_EQ(set.patches.cols, 32);
 }
 
 TEST(Training, BadIsDeterministicLowersItsLossAndSeparatesHeldOut) {
