@@ -569,10 +569,17 @@ TEST(Cli, EvalMatchingMarginsOverOrbMatchThePerPairCounts) {
     GTEST_SKIP() << graf << " or " << hp << " is absent (set LOWVIS_DATA)";
   }
   TempDir dir;
-  const CliResult r =
-      RunCli({"eval", "matching", "--sequences", "graf,hpatches", "--descriptors", "orb,beblid-256", "--max", "500",
-              "--json", "-"},
-             dir);
+  const CliResult r = RunCli({"eval",
+                              "matching",
+                              "--sequences",
+                              "graf,hpatches",
+                              "--descriptors",
+                              "orb,beblid-256",
+                              "--max",
+                              "500",
+                              "--json",
+                              "-"},
+                             dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   json doc;
   ASSERT_NO_THROW(doc = json::parse(r.out)) << r.out.substr(0, 2000);

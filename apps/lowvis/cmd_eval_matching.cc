@@ -129,9 +129,13 @@ std::string MarginTable(const std::vector<PerPairMma>& runs, const std::string& 
   for (const PerPairMma& r : runs) {
     if (&r == &*orb) continue;
     const MarginInterval m = PairedBootstrapMargin(r.mma, orb->mma, kMarginConfidence, kMarginResamples, 1);
-    table.AddRow({r.descriptor, r.detector, Signed(m.margin), "[" + Signed(m.lo) + ", " + Signed(m.hi) + "]"});
-    (*json)[r.descriptor + "@" + r.detector] = {{"pairs", m.pairs}, {"margin", m.margin}, {"lo", m.lo},
-                                                {"hi", m.hi}, {"confidence", kMarginConfidence}};
+    table.AddRow(
+        {r.descriptor, r.detector, Signed(m.margin), "[" + Signed(m.lo) + ", " + Signed(m.hi) + "]"});
+    (*json)[r.descriptor + "@" + r.detector] = {{"pairs", m.pairs},
+                                                {"margin", m.margin},
+                                                {"lo", m.lo},
+                                                {"hi", m.hi},
+                                                {"confidence", kMarginConfidence}};
   }
   return "#### " + title + ": margin over ORB at MMA@3 (" + std::to_string(orb->mma.size()) +
          " pairs; mean of the per-pair differences, 95 % paired bootstrap interval over the pairs, " +
@@ -269,8 +273,10 @@ int RunEvalMatching(const EvalMatchingArgs& args) {
                "1 thread.\n\n"
             << report.str() << "Reproduce: " << command << "\n";
   to_stderr.Restore();
-  if (!args.json.empty()) WriteJsonOutput(
-        args.json, {{"command", command}, {"results", results}, {"margins_over_orb_mma3", margins}}, args.force);
+  if (!args.json.empty())
+    WriteJsonOutput(args.json,
+                    {{"command", command}, {"results", results}, {"margins_over_orb_mma3", margins}},
+                    args.force);
   return kExitOk;
 }
 

@@ -1,11 +1,11 @@
 #include "lowvis/eval/matching_metrics.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace lowvis {
 namespace {

@@ -75,7 +75,8 @@ TEST(Training, MiningSkipsAViewWithoutMatches) {
   cv::rectangle(img, {40, 40}, {110, 100}, cv::Scalar(200), -1);
   cv::circle(img, {60, 120}, 12, cv::Scalar(20), -1);
   const std::string path =
-      (std::filesystem::temp_directory_path() / ("lowvis_mining_" + std::to_string(::getpid()) + ".png")).string();
+      (std::filesystem::temp_directory_path() / ("lowvis_mining_" + std::to_string(::getpid()) + ".png"))
+          .string();
   ASSERT_TRUE(cv::imwrite(path, img));
   MiningOptions o;
   o.views = 4;
@@ -89,7 +90,8 @@ TEST(Training, MiningSkipsAViewWithoutMatches) {
   std::vector<int> per_view(static_cast<size_t>(o.views) + 1, 0);
   for (int v : set.view) ++per_view[static_cast<size_t>(v)];
   EXPECT_GT(per_view[0], 0);
-  EXPECT_EQ(*std::min_element(per_view.begin() + 1, per_view.end()), 0) << "no view without matches: the case is not exercised";
+  EXPECT_EQ(*std::min_element(per_view.begin() + 1, per_view.end()), 0)
+      << "no view without matches: the case is not exercised";
   EXPECT_GT(*std::max_element(per_view.begin() + 1, per_view.end()), 0);
   EXPECT_EQ(set.patches.rows, 32 * set.size());
   EXPECT_EQ(set.patches.cols, 32);
