@@ -287,6 +287,7 @@ struct ElsedDetector::Impl {
   internal::GradientPlanes grad;
   std::vector<Mark> marks;
   std::vector<int32_t> anchors;
+  std::vector<int32_t> pending;  // the undrawn anchors of one gradient bucket
   std::vector<uint8_t> anchor_flags;
   internal::AnchorSortBuffers anchor_sort;
   std::vector<Px> stack;
@@ -830,24 +831,38 @@ struct ElsedDetector::Impl {
     anchors.clear();
     internal::FindAnchors(grad, opt.anchor_threshold, opt.scan_interval, &anchor_flags, &anchors);
     // Strongest anchors first (as in Edge Drawing), with a rotation-invariant
-    // key, so that which anchor starts a chain does not depend on scan order.
-    internal::SortAnchors(grad, &anchor_sort, &anchors);
+    // order, so that which anchor starts a chain does not depend on scan
+    // order: grouped by gradient, and each group ranked when its turn comes,
+    // among its anchors still undrawn then (the others would be skipped, so
+    // their rank does not matter; most lie on an edge drawn before).
+    internal::BucketAnchors(grad, &anchor_sort, &anchors);
     out = segments;
     stack.clear();
-    // The anchors lie scattered over the image in this order, so each one's
-    // mark, axis and gradient are cache misses: fetched a few anchors ahead.
+    // The anchors lie scattered over the image, so each one's mark, axis and
+    // gradient are cache misses: fetched a few anchors ahead.
     constexpr size_t kPrefetchAhead = 4;
-    const size_t count = anchors.size();
-    for (size_t k = 0; k < count; ++k) {
-      if (k + kPrefetchAhead < count) {
-        const auto p = static_cast<size_t>(anchors[k + kPrefetchAhead]);
-        LOWVIS_PREFETCH(marks.data() + p);
-        LOWVIS_PREFETCH(grad.vertical.data() + p);
-        LOWVIS_PREFETCH(grad.dx.data() + p);
-        LOWVIS_PREFETCH(grad.dy.data() + p);
+    uint32_t lo = 0;
+    for (int b = 0; b < internal::kAnchorBuckets; ++b) {
+      const uint32_t hi = anchor_sort.bucket_end[static_cast<size_t>(b)];
+      if (hi == lo) continue;
+      pending.clear();
+      for (uint32_t k = lo; k < hi; ++k) {
+        if (k + kPrefetchAhead < hi) LOWVIS_PREFETCH(marks.data() + anchors[k + kPrefetchAhead]);
+        if (marks[anchors[k]] == kFree) pending.push_back(anchors[k]);
       }
-      const int32_t a = anchors[k];
-      if (marks[a] == kFree) DrawFromAnchor(a);
+      lo = hi;
+      internal::RankBucket(grad, &anchor_sort, pending.data(), pending.size());
+      const size_t count = pending.size();
+      for (size_t k = 0; k < count; ++k) {
+        if (k + kPrefetchAhead < count) {
+          const auto p = static_cast<size_t>(pending[k + kPrefetchAhead]);
+          LOWVIS_PREFETCH(grad.vertical.data() + p);
+          LOWVIS_PREFETCH(grad.dx.data() + p);
+          LOWVIS_PREFETCH(grad.dy.data() + p);
+        }
+        const int32_t a = pending[k];
+        if (marks[a] == kFree) DrawFromAnchor(a);
+      }
     }
     out = nullptr;
     // Descending score, then length (computed once per segment, not per

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <opencv2/core.hpp>
@@ -196,6 +198,116 @@ TEST(ElsedKernels, ValidationKernelEqualsTheScalarPathBitForBit) {
   }
   EXPECT_GT(compared, 4000);
   EXPECT_GT(with_inliers, 50);  // the inlier test is exercised, not only its rejections
+}
+
+// Test images for the anchor kernels: smoothed noise (few ties), rectangles
+// (long runs of identical neighbourhoods, so the later criteria and the
+// centre distance decide) and a centred square.
+std::vector<cv::Mat> AnchorTestImages() {
+  cv::Mat noise(97, 131, CV_8U);
+  cv::RNG rng(12);
+  rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(noise, noise, cv::Size(7, 7), 2.0);
+  cv::Mat boxes(90, 120, CV_8U, cv::Scalar(40));
+  cv::rectangle(boxes, {20, 15}, {99, 74}, cv::Scalar(200), -1);
+  cv::rectangle(boxes, {45, 35}, {74, 54}, cv::Scalar(90), -1);
+  // Symmetric under 90-degree rotations about its centre: anchors tie in
+  // fours on every criterion, so the input order decides.
+  cv::Mat square(91, 91, CV_8U, cv::Scalar(30));
+  cv::rectangle(square, {25, 25}, {65, 65}, cv::Scalar(220), -1);
+  return {noise, boxes, square};
+}
+
+// FindAnchors against a direct reading of its contract: per row, on grid rows
+// the horizontal-edge anchors at the grid columns then the vertical-edge ones
+// at every column, on the other rows the horizontal-edge ones at the grid
+// columns, each in ascending x.
+TEST(ElsedKernels, AnchorsFollowTheDocumentedGridAndOrder) {
+  for (const cv::Mat& image : AnchorTestImages()) {
+    internal::GradientPlanes planes;
+    internal::BlurRows scratch;
+    internal::ComputeBlurredGradients(image, 30, &scratch, &planes);
+    for (const int s : {1, 2, 3}) {
+      const int threshold = 8, w = planes.width, h = planes.height, m = s * s;
+      const int px = ((w - 1) / 2) % m, py = ((h - 1) / 2) % m;
+      std::vector<int32_t> expected;
+      auto g = [&](int x, int y) { return static_cast<int>(planes.g[static_cast<size_t>(y * w + x)]); };
+      auto anchor = [&](int x, int y, bool* vertical) {
+        *vertical = planes.vertical[static_cast<size_t>(y * w + x)] != 0;
+        const int v = g(x, y);
+        const int a = *vertical ? g(x - 1, y) : g(x, y - 1), b = *vertical ? g(x + 1, y) : g(x, y + 1);
+        return v > 0 && v - a >= threshold && v - b >= threshold;
+      };
+      for (int y = 1; y < h - 1; ++y) {
+        const bool grid_row = ((y - py) % m + m) % m == 0;
+        bool vertical = false;
+        for (int x = 1; x < w - 1; ++x) {
+          if (((x - px) % m + m) % m == 0 && anchor(x, y, &vertical) && !vertical) expected.push_back(y * w + x);
+        }
+        if (!grid_row) continue;
+        for (int x = 1; x < w - 1; ++x) {
+          if (anchor(x, y, &vertical) && vertical) expected.push_back(y * w + x);
+        }
+      }
+      ASSERT_FALSE(expected.empty());
+      std::vector<uint8_t> flags;
+      std::vector<int32_t> anchors;
+      internal::FindAnchors(planes, threshold, s, &flags, &anchors);
+      EXPECT_EQ(anchors, expected) << "scan interval " << s;
+    }
+  }
+}
+
+// The drawing order against std::stable_sort with the documented criteria,
+// and ranking any subset of a gradient bucket (the detector ranks only the
+// anchors still undrawn) gives that subset's order within the whole.
+TEST(ElsedKernels, AnchorOrderIsTheDocumentedOneForEverySubsetOfABucket) {
+  for (const cv::Mat& image : AnchorTestImages()) {
+    internal::GradientPlanes planes;
+    internal::BlurRows scratch;
+    internal::ComputeBlurredGradients(image, 30, &scratch, &planes);
+    std::vector<uint8_t> flags;
+    std::vector<int32_t> anchors;
+    internal::FindAnchors(planes, 8, 1, &flags, &anchors);
+    ASSERT_GE(anchors.size(), 16u);
+    const int w = planes.width, h = planes.height;
+    auto g = [&](int32_t p) { return static_cast<int64_t>(planes.g[static_cast<size_t>(p)]); };
+    auto key = [&](int32_t p) {
+      const int64_t dx = planes.dx[static_cast<size_t>(p)], dy = planes.dy[static_cast<size_t>(p)];
+      const int64_t x = p % w, y = p / w, cx = 2 * x - (w - 1), cy = 2 * y - (h - 1);
+      return std::array<int64_t, 5>{-g(p),
+                                    -(g(p - 1) + g(p + 1) + g(p - w) + g(p + w)),
+                                    -((g(p - w - 1) + g(p - w + 1) + g(p + w - 1) + g(p + w + 1)) >> 5),
+                                    -(dx * dx + dy * dy),
+                                    cx * cx + cy * cy};
+    };
+    std::vector<int32_t> expected = anchors;
+    std::stable_sort(expected.begin(), expected.end(), [&](int32_t l, int32_t r) { return key(l) < key(r); });
+    internal::AnchorSortBuffers buffers;
+    std::vector<int32_t> sorted = anchors;
+    internal::SortAnchors(planes, &buffers, &sorted);
+    EXPECT_EQ(sorted, expected);
+    // Every second anchor of each bucket, ranked alone.
+    std::vector<int32_t> bucketed = anchors;
+    internal::BucketAnchors(planes, &buffers, &bucketed);
+    std::vector<int32_t> subset_order;
+    uint32_t lo = 0;
+    std::vector<bool> kept(static_cast<size_t>(w * h), false);
+    for (int b = 0; b < internal::kAnchorBuckets; ++b) {
+      const uint32_t hi = buffers.bucket_end[static_cast<size_t>(b)];
+      std::vector<int32_t> subset;
+      for (uint32_t k = lo; k < hi; k += 2) subset.push_back(bucketed[k]);
+      for (const int32_t p : subset) kept[static_cast<size_t>(p)] = true;
+      internal::RankBucket(planes, &buffers, subset.data(), subset.size());
+      subset_order.insert(subset_order.end(), subset.begin(), subset.end());
+      lo = hi;
+    }
+    std::vector<int32_t> expected_subset;
+    for (const int32_t p : expected) {
+      if (kept[static_cast<size_t>(p)]) expected_subset.push_back(p);
+    }
+    EXPECT_EQ(subset_order, expected_subset);
+  }
 }
 
 }  // namespace

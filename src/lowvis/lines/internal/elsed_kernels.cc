@@ -213,9 +213,29 @@ LOWVIS_AVX2_CLONES void FindAnchors(const GradientPlanes& planes,
   const int x_first = FirstOnGrid(1, px, m);
   const int16_t* g = planes.g.data();
   const uint8_t* vertical = planes.vertical.data();
-  std::vector<uint8_t>& flags = *row_flags;
-  flags.resize(static_cast<size_t>(w));
-  uint8_t* f = flags.data();
+  // Scratch: the flags of one row, then a mask of the grid columns (1 there).
+  std::vector<uint8_t>& scratch = *row_flags;
+  scratch.assign(2 * static_cast<size_t>(w), 0);
+  uint8_t* f = scratch.data();
+  uint8_t* on_grid = f + w;
+  for (int x = x_first; x < w - 1; x += m) on_grid[x] = 1;
+  // Appends row + x for the x in [1, w-1) whose flag has a bit of `bit`, in
+  // ascending x; the flags are mostly 0, so they are skipped 8 at a time.
+  auto append_flagged = [&](int row, uint8_t bit) {
+    const uint64_t word_mask = 0x0101010101010101ull * bit;
+    int x = 1;
+    for (; x + 8 <= w - 1; x += 8) {
+      uint64_t word;
+      std::memcpy(&word, f + x, sizeof(word));
+      if ((word & word_mask) == 0) continue;
+      for (int k = 0; k < 8; ++k) {
+        if (f[x + k] & bit) anchors->push_back(row + x + k);
+      }
+    }
+    for (; x < w - 1; ++x) {
+      if (f[x] & bit) anchors->push_back(row + x);
+    }
+  };
   for (int th = std::max(threshold, 0);; th /= 2) {
     const auto t = static_cast<int16_t>(std::min(th, 32767));
     for (int y = 1; y < h - 1; ++y) {
@@ -226,8 +246,10 @@ LOWVIS_AVX2_CLONES void FindAnchors(const GradientPlanes& planes,
       const uint8_t* vert = vertical + row;
       if ((y - py) % m != 0) {
         // Off the grid rows only horizontal-edge anchors at the grid columns
-        // count: a reduced branch-free pass over the row (vectorised; cheaper
-        // than a strided, branchy test at the grid columns).
+        // count: a branch-free pass over the row (vectorised; cheaper than a
+        // strided, branchy test at the grid columns), then the rare flags
+        // found 8 at a time (reading every grid column's flag one by one
+        // took a third of the time).
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC ivdep
 #endif
@@ -235,15 +257,14 @@ LOWVIS_AVX2_CLONES void FindAnchors(const GradientPlanes& planes,
           const int16_t v = gc[x];
           const bool vertical_edge = vert[x] != 0;
           const auto da = static_cast<int16_t>(v - gu[x]), db = static_cast<int16_t>(v - gd[x]);
-          f[x] = static_cast<uint8_t>((v > 0) & (da >= t) & (db >= t) & !vertical_edge);
+          f[x] = static_cast<uint8_t>((v > 0) & (da >= t) & (db >= t) & !vertical_edge & on_grid[x]);
         }
-        for (int x = x_first; x < w - 1; x += m) {
-          if (f[x] == 1) anchors->push_back(row + x);
-        }
+        append_flagged(row, 1);
         continue;
       }
       // Grid rows: the test for every pixel in a branch-free, vectorisable
-      // pass (flag 1: anchor of a horizontal edge, 2: of a vertical edge).
+      // pass (flag 1: anchor of a horizontal edge at a grid column, 2: anchor
+      // of a vertical edge at any column).
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC ivdep
 #endif
@@ -255,119 +276,104 @@ LOWVIS_AVX2_CLONES void FindAnchors(const GradientPlanes& planes,
         const int16_t b = vertical_edge ? r : d;
         const auto da = static_cast<int16_t>(v - a), db = static_cast<int16_t>(v - b);
         const auto is_anchor = static_cast<uint8_t>((v > 0) & (da >= t) & (db >= t));
-        f[x] = static_cast<uint8_t>(is_anchor + (is_anchor & static_cast<uint8_t>(vertical_edge)));
+        const auto vertical_bit = static_cast<uint8_t>(vertical_edge);
+        f[x] = static_cast<uint8_t>((is_anchor & on_grid[x] & (vertical_bit ^ 1)) | ((is_anchor & vertical_bit) << 1));
       }
-      // Horizontal-edge anchors at the grid columns ...
-      for (int x = x_first; x < w - 1; x += m) {
-        if (f[x] == 1) anchors->push_back(row + x);
-      }
-      // ... and vertical-edge anchors at every column; the flags are mostly 0, so
-      // they are skipped 8 at a time.
-      int x = 1;
-      for (; x + 8 <= w - 1; x += 8) {
-        uint64_t word;
-        std::memcpy(&word, f + x, sizeof(word));
-        if ((word & 0x0202020202020202ull) == 0) continue;
-        for (int k = 0; k < 8; ++k) {
-          if (f[x + k] == 2) anchors->push_back(row + x + k);
-        }
-      }
-      for (; x < w - 1; ++x) {
-        if (f[x] == 2) anchors->push_back(row + x);
-      }
+      // Horizontal-edge anchors at the grid columns, then vertical-edge ones.
+      append_flagged(row, 1);
+      append_flagged(row, 2);
     }
     if (anchors->size() > start || th == 0) break;
   }
 }
 
-void SortAnchors(const GradientPlanes& planes, AnchorSortBuffers* buffers, std::vector<int32_t>* anchors) {
+void BucketAnchors(const GradientPlanes& planes, AnchorSortBuffers* buffers, std::vector<int32_t>* anchors) {
+  std::vector<uint32_t>& end = buffers->bucket_end;
+  end.assign(kAnchorBuckets, 0u);
   const size_t n = anchors->size();
+  if (n == 0) return;
+  const int16_t* g = planes.g.data();
+  int32_t* a = anchors->data();
+  auto bucket = [&](int32_t p) {
+    return static_cast<uint32_t>(kAnchorBuckets - 1 - std::clamp<int>(g[p], 0, kAnchorBuckets - 1));
+  };
+  // Counting sort: end[b] counts bucket b - 1, then holds its start, then
+  // (after the scatter) the end of bucket b.
+  for (size_t i = 0; i < n; ++i) {
+    const uint32_t b = bucket(a[i]);
+    if (b + 1 < kAnchorBuckets) ++end[b + 1];
+  }
+  for (int b = 1; b < kAnchorBuckets; ++b) end[b] += end[b - 1];
+  std::vector<int32_t>& staged = buffers->staged;
+  staged.assign(a, a + n);
+  for (size_t i = 0; i < n; ++i) a[end[bucket(staged[i])]++] = staged[i];
+}
+
+void RankBucket(const GradientPlanes& planes, AnchorSortBuffers* buffers, int32_t* anchors, size_t n) {
   if (n < 2) return;
   const int w = planes.width;
   const int h = planes.height;
   const int16_t* g = planes.g.data();
   const int16_t* gx = planes.dx.data();
   const int16_t* gy = planes.dy.data();
-  // Key, most significant first (all invariant under 90-degree rotations):
-  // g (11 bits), the sum of g over the 4 neighbours (13), and the sum over
-  // the 4 diagonal neighbours divided by 32 (8); sorted descending. Each
-  // element is key << 32 | anchor, so one array is sorted.
-  constexpr int kBits = 11;
-  constexpr int kPasses = 3;  // 33 bits >= 32
-  constexpr uint64_t kMask = (uint64_t{1} << kBits) - 1;
-  std::vector<uint64_t>& items = buffers->keys;
-  std::vector<uint64_t>& items_tmp = buffers->keys_tmp;
-  std::vector<int32_t>& tmp = buffers->anchors_tmp;
-  std::vector<uint32_t>& count = buffers->count;
+  using Item = AnchorSortBuffers::Item;
+  using Fine = AnchorSortBuffers::Fine;
+  std::vector<Item>& items = buffers->items;
   items.resize(n);
-  items_tmp.resize(n);
-  tmp.resize(n);
-  count.assign(static_cast<size_t>(kPasses) << kBits, 0u);
-  int32_t* a = anchors->data();
   for (size_t i = 0; i < n; ++i) {
-    const int32_t p = a[i];
-    const auto g0 = static_cast<uint32_t>(std::clamp<int>(g[p], 0, 2047));
+    const int32_t p = anchors[i];
     const auto s4 =
-        static_cast<uint32_t>(std::clamp<int>(g[p - 1] + g[p + 1] + g[p - w] + g[p + w], 0, 8191));
-    const auto d4 = static_cast<uint32_t>(
+        static_cast<uint64_t>(std::clamp<int>(g[p - 1] + g[p + 1] + g[p - w] + g[p + w], 0, 8191));
+    const auto d4 = static_cast<uint64_t>(
         std::clamp<int>(g[p - w - 1] + g[p - w + 1] + g[p + w - 1] + g[p + w + 1], 0, 8191) >> 5);
-    const uint32_t key = ~((g0 << 21) | (s4 << 8) | d4);
-    items[i] = (static_cast<uint64_t>(key) << 32) | static_cast<uint32_t>(p);
-    for (int pass = 0; pass < kPasses; ++pass) {
-      ++count[(static_cast<size_t>(pass) << kBits) + ((key >> (pass * kBits)) & kMask)];
+    // |dx|, |dy| <= 4 * 255, so dx^2 + dy^2 < 2^21.
+    const auto l2 = static_cast<uint64_t>(gx[p] * gx[p] + gy[p] * gy[p]);
+    items[i] = {(((s4 << 8) | d4) << 21) | l2, static_cast<uint32_t>(i), p};
+  }
+  auto before = [](const Item& l, const Item& r) { return l.rest != r.rest ? l.rest > r.rest : l.index < r.index; };
+  if (n > 24) {
+    std::sort(items.begin(), items.end(), before);  // no allocation, unlike std::stable_sort
+  } else {
+    for (size_t q = 1; q < n; ++q) {  // insertion sort: most buckets are short
+      const Item e = items[q];
+      size_t r = q;
+      for (; r > 0 && before(e, items[r - 1]); --r) items[r] = items[r - 1];
+      items[r] = e;
     }
   }
-  // Stable LSD radix sort on the key, so anchors with equal keys keep their
-  // scan order.
-  uint64_t* in = items.data();
-  uint64_t* out = items_tmp.data();
-  for (int pass = 0; pass < kPasses; ++pass) {
-    uint32_t* c = count.data() + (static_cast<size_t>(pass) << kBits);
-    const int shift = 32 + pass * kBits;
-    uint32_t sum = 0;
-    for (size_t b = 0; b <= kMask; ++b) {
-      const uint32_t v = c[b];
-      c[b] = sum;
-      sum += v;
-    }
-    for (size_t i = 0; i < n; ++i) out[c[(in[i] >> shift) & kMask]++] = in[i];
-    std::swap(in, out);
-  }
-  for (size_t i = 0; i < n; ++i) a[i] = static_cast<int32_t>(static_cast<uint32_t>(in[i]));
-  // Anchors that are still tied (equal neighbourhoods: on clean synthetic
-  // edges, or by chance) are ordered by descending dx^2+dy^2, then by
-  // ascending distance to the image centre, which rotations by 90 degrees
-  // about the centre (cv::rotate) keep. What is tied even then (in practice
-  // only in images symmetric under the rotation) keeps the scan order.
+  // Equal rest as well (clean synthetic edges; in photographs few): by the
+  // distance to the centre, which rotations about it keep, then the input
+  // order (ties left only in images symmetric under the rotation).
   auto centre_key = [&](int32_t p) {
     const int row = RowOf(p, w);
     const int64_t cx = 2 * static_cast<int64_t>(p - row * w) - (w - 1);
     const int64_t cy = 2 * static_cast<int64_t>(row) - (h - 1);
     return static_cast<uint64_t>(cx * cx + cy * cy);
   };
-  const uint64_t* sorted = in;
-  std::vector<AnchorSortBuffers::Fine>& fine = buffers->fine;
+  std::vector<Fine>& fine = buffers->fine;
   for (size_t i = 0; i < n;) {
     size_t j = i + 1;
-    while (j < n && (sorted[j] >> 32) == (sorted[i] >> 32)) ++j;
+    while (j < n && items[j].rest == items[i].rest) ++j;
     if (j - i > 1) {
       fine.clear();
-      for (size_t k = i; k < j; ++k) {
-        const int32_t p = a[k];
-        const auto l2 = static_cast<uint32_t>(gx[p] * gx[p] + gy[p] * gy[p]);
-        fine.push_back({centre_key(p), l2, static_cast<uint32_t>(k - i)});
-      }
-      std::sort(
-          fine.begin(), fine.end(), [](const AnchorSortBuffers::Fine& l, const AnchorSortBuffers::Fine& r) {
-            if (l.l2 != r.l2) return l.l2 > r.l2;
-            if (l.centre != r.centre) return l.centre < r.centre;
-            return l.pos < r.pos;
-          });
-      for (size_t k = i; k < j; ++k) tmp[k] = a[i + fine[k - i].pos];
-      std::copy(
-          tmp.begin() + static_cast<std::ptrdiff_t>(i), tmp.begin() + static_cast<std::ptrdiff_t>(j), a + i);
+      for (size_t k = i; k < j; ++k) fine.push_back({centre_key(items[k].anchor), items[k].index, items[k].anchor});
+      std::sort(fine.begin(), fine.end(), [](const Fine& l, const Fine& r) {
+        return l.centre != r.centre ? l.centre < r.centre : l.index < r.index;
+      });
+      for (size_t k = i; k < j; ++k) items[k].anchor = fine[k - i].anchor;
     }
     i = j;
+  }
+  for (size_t i = 0; i < n; ++i) anchors[i] = items[i].anchor;
+}
+
+void SortAnchors(const GradientPlanes& planes, AnchorSortBuffers* buffers, std::vector<int32_t>* anchors) {
+  BucketAnchors(planes, buffers, anchors);
+  uint32_t lo = 0;
+  for (int b = 0; b < kAnchorBuckets; ++b) {
+    const uint32_t hi = buffers->bucket_end[static_cast<size_t>(b)];
+    RankBucket(planes, buffers, anchors->data() + lo, hi - lo);
+    lo = hi;
   }
 }
 

@@ -67,31 +67,55 @@ inline bool IsVerticalEdge(int dx, int dy) {
 // reference scans the pixels on every s-th row and column: on average 1/s^2
 // of the ridge pixels too, but none at all of an axis-aligned ridge between
 // its rows or columns. If none is found the threshold is halved down to 0.
-// `row_flags` is a scratch buffer (resized to the width, reused across calls).
+// `row_flags` is a scratch buffer (resized to twice the width, reused across
+// calls).
 void FindAnchors(const GradientPlanes& planes,
                  int threshold,
                  int scan_interval,
                  std::vector<uint8_t>* row_flags,
                  std::vector<int32_t>* anchors);
 
-// Scratch buffers of SortAnchors, reused across calls.
+// The drawing order of the anchors, most significant first: descending g,
+// then descending sum of g over the 4 neighbours, then over the 4 diagonal
+// ones (/32), then descending dx^2+dy^2, then ascending distance to the image
+// centre; what is still tied keeps its input order (FindAnchors'). Every
+// criterion is invariant under 90-degree rotations of the image about its
+// centre, so the drawing order (which anchor starts a chain) is too.
+//
+// It is built in two steps, so that the detector ranks only the anchors that
+// are still undrawn when their turn comes (most lie on an edge a stronger
+// anchor has drawn by then): BucketAnchors groups them by g (one stable
+// counting pass), RankBucket orders one group by the other criteria.
+
+// Scratch buffers of the anchor order, reused across calls.
 struct AnchorSortBuffers {
-  struct Fine {
-    uint64_t centre;
-    uint32_t l2, pos;
+  struct Item {     // one anchor of a bucket while ranking it
+    uint64_t rest;  // the criteria after g, packed, descending
+    uint32_t index; // position in the bucket (input order)
+    int32_t anchor;
   };
-  std::vector<uint64_t> keys, keys_tmp;
-  std::vector<uint32_t> count;
-  std::vector<int32_t> anchors_tmp;
+  struct Fine {  // one anchor of a group with equal g and rest
+    uint64_t centre;
+    uint32_t index;
+    int32_t anchor;
+  };
+  std::vector<int32_t> staged;
+  std::vector<uint32_t> bucket_end;  // per bucket of descending g: its end in the anchors
+  std::vector<Item> items;
   std::vector<Fine> fine;
 };
 
-// Sorts interior anchors (as FindAnchors gives them) by descending g, ties by
-// descending sums of g over the 4 neighbours, then over the 4 diagonal ones
-// (/32) (stable radix sort, O(n)), then by descending dx^2+dy^2 and by ascending
-// distance to the image centre; what is still tied keeps its input
-// order. Every key is invariant under 90-degree rotations of the image about
-// its centre, so the drawing order (which anchor starts a chain) is too.
+// Reorders interior anchors (as FindAnchors gives them) by descending g,
+// stably, and sets buffers->bucket_end: bucket b (g = kAnchorBuckets-1-b)
+// holds anchors [bucket_end[b-1], bucket_end[b]) (from 0 for b = 0).
+constexpr int kAnchorBuckets = 2048;
+void BucketAnchors(const GradientPlanes& planes, AnchorSortBuffers* buffers, std::vector<int32_t>* anchors);
+
+// Orders anchors[0, n), all of one g and in input order, by the criteria
+// after g (above).
+void RankBucket(const GradientPlanes& planes, AnchorSortBuffers* buffers, int32_t* anchors, size_t n);
+
+// The whole order at once: BucketAnchors, then RankBucket on every bucket.
 void SortAnchors(const GradientPlanes& planes, AnchorSortBuffers* buffers, std::vector<int32_t>* anchors);
 
 // The row of linear index p >= 0 in an image of width w: p / w by a double
