@@ -227,10 +227,20 @@ LOWVIS_AVX2_CLONES void FindAnchors(const GradientPlanes& planes,
     for (; x + 8 <= w - 1; x += 8) {
       uint64_t word;
       std::memcpy(&word, f + x, sizeof(word));
-      if ((word & word_mask) == 0) continue;
+      uint64_t hits = word & word_mask;
+#if defined(__GNUC__) && defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+      // One iteration per flag (byte k holds bits 8k..8k+7), not a branch per
+      // byte: the flags are too irregular for the branch predictor.
+      while (hits != 0) {
+        anchors->push_back(row + x + (__builtin_ctzll(hits) >> 3));
+        hits &= hits - 1;
+      }
+#else
+      if (hits == 0) continue;
       for (int k = 0; k < 8; ++k) {
         if (f[x + k] & bit) anchors->push_back(row + x + k);
       }
+#endif
     }
     for (; x < w - 1; ++x) {
       if (f[x] & bit) anchors->push_back(row + x);
