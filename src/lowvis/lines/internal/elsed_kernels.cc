@@ -116,20 +116,34 @@ LOWVIS_AVX2_CLONES void ComputeGradients(const cv::Mat& gray,
 
 namespace {
 
+// The taps of the kernel [14 62 104 62 14] / 256. Passed as values the
+// optimiser cannot see (an empty asm), so that the multiplications stay one
+// vector multiply each instead of two or three shifts and adds.
+struct BlurTaps {
+  uint16_t outer = 14, inner = 62, centre = 104;
+  BlurTaps() {
+#if defined(__GNUC__)
+    asm("" : "+r"(outer), "+r"(inner), "+r"(centre));
+#endif
+  }
+};
+
 // The vertical 5-tap pass of one blurred row: sums of 8-bit pixels times the
-// kernel [14 62 104 62 14], at most 255 * 256, so exact in 16 bits.
+// kernel, at most 255 * 256, so exact in 16 bits.
 inline void BlurColumns(const uint8_t* __restrict r0,
                         const uint8_t* __restrict r1,
                         const uint8_t* __restrict r2,
                         const uint8_t* __restrict r3,
                         const uint8_t* __restrict r4,
                         int w,
+                        BlurTaps k,
                         uint16_t* __restrict v) {
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC ivdep
 #endif
   for (int x = 0; x < w; ++x) {
-    v[x] = static_cast<uint16_t>(14 * (r0[x] + r4[x]) + 62 * (r1[x] + r3[x]) + 104 * r2[x]);
+    v[x] = static_cast<uint16_t>(k.outer * static_cast<uint16_t>(r0[x] + r4[x]) +
+                                 k.inner * static_cast<uint16_t>(r1[x] + r3[x]) + k.centre * r2[x]);
   }
 }
 
@@ -138,16 +152,18 @@ inline void BlurColumns(const uint8_t* __restrict r0,
 // s = sum k v = 256 q + r, where q = sum k (v >> 8) and r = sum k (v & 255)
 // are each at most 255 * 256, (s + 32768) >> 16 = (q + 128 + (r >> 8)) >> 8,
 // and q + (r >> 8) <= s / 256 <= 255 * 256.
-inline void BlurRow(const uint16_t* __restrict v, int w, uint8_t* __restrict out) {
+inline void BlurRow(const uint16_t* __restrict v, int w, BlurTaps k, uint8_t* __restrict out) {
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC ivdep
 #endif
   for (int x = 0; x < w; ++x) {
     const uint16_t a = v[x - 2], b = v[x - 1], c = v[x], d = v[x + 1], e = v[x + 2];
-    const auto q =
-        static_cast<uint16_t>(14 * ((a >> 8) + (e >> 8)) + 62 * ((b >> 8) + (d >> 8)) + 104 * (c >> 8));
-    const auto r =
-        static_cast<uint16_t>(14 * ((a & 255) + (e & 255)) + 62 * ((b & 255) + (d & 255)) + 104 * (c & 255));
+    const auto q = static_cast<uint16_t>(k.outer * static_cast<uint16_t>((a >> 8) + (e >> 8)) +
+                                         k.inner * static_cast<uint16_t>((b >> 8) + (d >> 8)) +
+                                         k.centre * static_cast<uint16_t>(c >> 8));
+    const auto r = static_cast<uint16_t>(k.outer * static_cast<uint16_t>((a & 255) + (e & 255)) +
+                                         k.inner * static_cast<uint16_t>((b & 255) + (d & 255)) +
+                                         k.centre * static_cast<uint16_t>(c & 255));
     out[x] = static_cast<uint8_t>(static_cast<uint16_t>(q + 128 + (r >> 8)) >> 8);
   }
 }
@@ -170,11 +186,12 @@ LOWVIS_AVX2_CLONES void ComputeBlurredGradients(const cv::Mat& gray,
   auto ring = [&](int y) {
     return scratch->rows.data() + static_cast<size_t>(y % 3) * static_cast<size_t>(w);
   };
+  const BlurTaps taps;
   auto blur = [&](int y) {  // blurred row y into its ring slot
-    BlurColumns(source(y - 2), source(y - 1), source(y), source(y + 1), source(y + 2), w, v);
+    BlurColumns(source(y - 2), source(y - 1), source(y), source(y + 1), source(y + 2), w, taps, v);
     v[-2] = v[-1] = v[0];
     v[w] = v[w + 1] = v[w - 1];
-    BlurRow(v, w, ring(y));
+    BlurRow(v, w, taps, ring(y));
   };
   blur(0);
   for (int y = 0; y < h; ++y) {
