@@ -618,23 +618,22 @@ struct ElsedDetector::Impl {
     const size_t skip = std::min(static_cast<size_t>(opt.validation_endpoint_skip), n / 10);
     // The tested pixels in drawing order from the segment's start, then the
     // kernel (AVX2 where the CPU has it) on all of them at once.
-    val_x.clear();
-    val_y.clear();
-    size_t k = 0;
-    for (auto it = gr.front.rbegin(); it != gr.front.rend(); ++it, ++k) {
-      if (k >= skip && k + skip < n) {
-        val_x.push_back(it->x);
-        val_y.push_back(it->y);
-      }
+    // Pixel k of that sequence is front[nf - 1 - k] for k < nf, else
+    // back[k - nf]; the tested ones are k in [skip, n - skip).
+    const size_t count = n > 2 * skip ? n - 2 * skip : 0;
+    val_x.resize(count);
+    val_y.resize(count);
+    const size_t nf = gr.front.size(), end = skip + count;
+    size_t i = 0;
+    for (size_t k = skip; k < std::min(nf, end); ++k, ++i) {
+      val_x[i] = gr.front[nf - 1 - k].x;
+      val_y[i] = gr.front[nf - 1 - k].y;
     }
-    for (const Px& p : gr.back) {
-      if (k >= skip && k + skip < n) {
-        val_x.push_back(p.x);
-        val_y.push_back(p.y);
-      }
-      ++k;
+    for (size_t k = std::max(skip, nf); k < end; ++k, ++i) {
+      val_x[i] = gr.back[k - nf].x;
+      val_y[i] = gr.back[k - nf].y;
     }
-    const int tested = static_cast<int>(val_x.size());
+    const int tested = static_cast<int>(count);
     val_dot.resize(val_x.size());
     internal::ValidationLine line;
     line.cx = gr.cx;
