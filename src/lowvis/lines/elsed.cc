@@ -840,18 +840,22 @@ struct ElsedDetector::Impl {
     // The anchors lie scattered over the image, so each one's mark, axis and
     // gradient are cache misses: fetched a few anchors ahead.
     constexpr size_t kPrefetchAhead = 4;
+    const size_t total = anchors.size();
+    pending.resize(total);
     uint32_t lo = 0;
     for (int b = 0; b < internal::kAnchorBuckets; ++b) {
       const uint32_t hi = anchor_sort.bucket_end[static_cast<size_t>(b)];
       if (hi == lo) continue;
-      pending.clear();
+      size_t count = 0;
       for (uint32_t k = lo; k < hi; ++k) {
-        if (k + kPrefetchAhead < hi) LOWVIS_PREFETCH(marks.data() + anchors[k + kPrefetchAhead]);
-        if (marks[anchors[k]] == kFree) pending.push_back(anchors[k]);
+        // Ahead across buckets: most buckets hold a few anchors.
+        if (k + kPrefetchAhead < total) LOWVIS_PREFETCH(marks.data() + anchors[k + kPrefetchAhead]);
+        const int32_t a = anchors[k];
+        pending[count] = a;
+        count += marks[a] == kFree;
       }
       lo = hi;
-      internal::RankBucket(grad, &anchor_sort, pending.data(), pending.size());
-      const size_t count = pending.size();
+      internal::RankBucket(grad, &anchor_sort, pending.data(), count);
       for (size_t k = 0; k < count; ++k) {
         if (k + kPrefetchAhead < count) {
           const auto p = static_cast<size_t>(pending[k + kPrefetchAhead]);
