@@ -234,6 +234,7 @@ struct Grower {
   double cx = 0, cy = 0, nx = 0, ny = 1;
   std::vector<Px> window;  // chain pixels before the line exists
   size_t head = 0;         // first pixel of the current fitting window
+  size_t fitted = 0;       // the fit holds window[head, fitted) (filled when the window is full)
   std::vector<Px> back;    // inliers in drawing order from the segment start
   std::vector<Px> front;   // inliers added at the start side, outward
   std::vector<Px> outliers;
@@ -244,6 +245,7 @@ struct Grower {
     fit.Reset(x, y);
     window.clear();
     head = 0;
+    fitted = 0;
     back.clear();
     front.clear();
     outliers.clear();
@@ -384,8 +386,11 @@ struct ElsedDetector::Impl {
   LOWVIS_ELSED_INLINE bool Add(Grower& gr, const Px& p) {
     if (!gr.has_line) {
       Append(gr.window, p);
-      gr.fit.Add(p.x, p.y);
       if (gr.window.size() - gr.head >= static_cast<size_t>(opt.min_line_length)) {
+        // The window's pixels join the fit only once it is full: most chains
+        // end before (exact integer sums, so the order does not matter).
+        for (size_t k = gr.fitted; k < gr.window.size(); ++k) gr.fit.Add(gr.window[k].x, gr.window[k].y);
+        gr.fitted = gr.window.size();
         // Most windows fail: the residual alone decides before the line is
         // computed.
         if (gr.fit.MseBelow(opt.line_fit_error_threshold)) {
