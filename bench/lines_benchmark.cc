@@ -78,6 +78,46 @@ void BM_Anchors(benchmark::State& state) {
 }
 BENCHMARK(BM_Anchors)->Unit(benchmark::kMicrosecond);
 
+// The anchors of the benchmark image (ELSED's default blur, gradients, scan).
+std::vector<int32_t> DefaultAnchors(lowvis::internal::GradientPlanes* planes) {
+  lowvis::internal::BlurRows scratch;
+  lowvis::internal::ComputeBlurredGradients(TestImage(), 30, &scratch, planes);
+  std::vector<int32_t> anchors;
+  std::vector<uint8_t> flags;
+  lowvis::internal::FindAnchors(*planes, 8, 2, &flags, &anchors);
+  return anchors;
+}
+
+// The whole drawing order of every anchor (the detector ranks only the
+// anchors still undrawn when their gradient bucket's turn comes, so it pays
+// BM_AnchorBuckets plus part of the ranking).
+void BM_AnchorOrder(benchmark::State& state) {
+  lowvis::internal::GradientPlanes planes;
+  const std::vector<int32_t> anchors = DefaultAnchors(&planes);
+  lowvis::internal::AnchorSortBuffers buffers;
+  std::vector<int32_t> work;
+  for (auto _ : state) {
+    work = anchors;
+    lowvis::internal::SortAnchors(planes, &buffers, &work);
+    benchmark::DoNotOptimize(work.data());
+  }
+  state.counters["anchors"] = static_cast<double>(anchors.size());
+}
+BENCHMARK(BM_AnchorOrder)->Unit(benchmark::kMicrosecond);
+
+void BM_AnchorBuckets(benchmark::State& state) {
+  lowvis::internal::GradientPlanes planes;
+  const std::vector<int32_t> anchors = DefaultAnchors(&planes);
+  lowvis::internal::AnchorSortBuffers buffers;
+  std::vector<int32_t> work;
+  for (auto _ : state) {
+    work = anchors;
+    lowvis::internal::BucketAnchors(planes, &buffers, &work);
+    benchmark::DoNotOptimize(work.data());
+  }
+}
+BENCHMARK(BM_AnchorBuckets)->Unit(benchmark::kMicrosecond);
+
 // Full detection; drawing + validation = this minus the three kernels above.
 void BM_ElsedDetect(benchmark::State& state) {
   auto detector =

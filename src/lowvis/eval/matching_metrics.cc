@@ -196,6 +196,11 @@ MarginInterval PairedBootstrapMargin(const std::vector<double>& a,
   LOWVIS_CHECK_ARG(a.size() == b.size(), "b.size()", std::to_string(a.size()) + " (a.size())", b.size());
   LOWVIS_CHECK_ARG(confidence > 0 && confidence < 1, "confidence", "a value in (0, 1)", confidence);
   LOWVIS_CHECK_ARG(resamples >= 1, "resamples", ">= 1", resamples);
+  // A NaN would break the sort's ordering; every value must be a number.
+  for (size_t i = 0; i < a.size(); ++i) {
+    LOWVIS_CHECK_ARG(std::isfinite(a[i]), "a[" + std::to_string(i) + "]", "a finite value", a[i]);
+    LOWVIS_CHECK_ARG(std::isfinite(b[i]), "b[" + std::to_string(i) + "]", "a finite value", b[i]);
+  }
   MarginInterval m;
   m.pairs = static_cast<int>(a.size());
   if (a.empty()) {

@@ -94,7 +94,8 @@ MatchingSummary SummarizeMatching(const std::vector<PairMatchingResult>& pairs,
 // interval: `resamples` draws of the pairs with replacement (seeded), lo and
 // hi the nearest-rank (1 - confidence) / 2 and (1 + confidence) / 2
 // quantiles of the resampled means. Says how far a margin measured on a few
-// pairs can be trusted. Empty input: pairs 0 and NaN values.
+// pairs can be trusted. Empty input: pairs 0 and NaN values; a non-finite
+// value or sizes that differ: std::invalid_argument.
 struct MarginInterval {
   int pairs = 0;
   double margin = 0;

@@ -142,6 +142,10 @@ TEST(PairedBootstrapMargin, EmptyAndInvalidInput) {
   EXPECT_THROW(PairedBootstrapMargin({1.0}, {1.0, 2.0}), std::invalid_argument);
   EXPECT_THROW(PairedBootstrapMargin({1.0}, {1.0}, 1.0), std::invalid_argument);
   EXPECT_THROW(PairedBootstrapMargin({1.0}, {1.0}, 0.95, 0), std::invalid_argument);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(PairedBootstrapMargin({0.5, nan}, {0.1, 0.2}), std::invalid_argument);
+  EXPECT_THROW(PairedBootstrapMargin({0.5, 0.4}, {0.1, std::numeric_limits<double>::infinity()}),
+               std::invalid_argument);
 }
 
 }  // namespace

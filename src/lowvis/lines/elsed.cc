@@ -842,8 +842,8 @@ struct ElsedDetector::Impl {
     internal::BucketAnchors(grad, &anchor_sort, &anchors);
     out = segments;
     stack.clear();
-    // The anchors lie scattered over the image, so each one's mark, axis and
-    // gradient are cache misses: fetched a few anchors ahead.
+    // The anchors lie scattered over the image, so each one's mark and axis
+    // are cache misses: fetched a few anchors ahead.
     constexpr size_t kPrefetchAhead = 4;
     const size_t total = anchors.size();
     pending.resize(total);
@@ -862,12 +862,8 @@ struct ElsedDetector::Impl {
       lo = hi;
       internal::RankBucket(grad, &anchor_sort, pending.data(), count);
       for (size_t k = 0; k < count; ++k) {
-        if (k + kPrefetchAhead < count) {
-          const auto p = static_cast<size_t>(pending[k + kPrefetchAhead]);
-          LOWVIS_PREFETCH(grad.vertical.data() + p);
-          LOWVIS_PREFETCH(grad.dx.data() + p);
-          LOWVIS_PREFETCH(grad.dy.data() + p);
-        }
+        // (RankBucket has just read the gradients around these anchors.)
+        if (k + kPrefetchAhead < count) LOWVIS_PREFETCH(grad.vertical.data() + pending[k + kPrefetchAhead]);
         const int32_t a = pending[k];
         if (marks[a] == kFree) DrawFromAnchor(a);
       }

@@ -168,12 +168,16 @@ ImagePatches MineImage(const cv::Mat& gray, uint64_t seed, const MiningOptions& 
     out.view.push_back(0);
     out.point.push_back(static_cast<int>(k));
   }
-  // A view may match none of the kept points (a strong warp): its block has no
-  // rows, and is left out (a copy of a 0-row Mat is 0 x 0, which vconcat
-  // rejects).
-  cv::Mat p;
-  RectifyPatches(gray, sel, o.patch_scale, true, 1, &p);
-  if (p.rows > 0) blocks.push_back(p.clone());
+  // One Mat per block (a Mat reused for the next block would keep its buffer
+  // when the sizes agree and overwrite the block already stored). A view may
+  // match none of the kept points (a strong warp): its block has no rows and
+  // is left out (cv::vconcat rejects it).
+  auto add_block = [&](const cv::Mat& image, const std::vector<cv::KeyPoint>& kps) {
+    cv::Mat p;
+    RectifyPatches(image, kps, o.patch_scale, true, 1, &p);
+    if (p.rows > 0) blocks.push_back(p);
+  };
+  add_block(gray, sel);
   for (int v = 0; v < o.views; ++v) {
     std::vector<cv::KeyPoint> vs;
     for (size_t k = 0; k < order.size(); ++k) {
@@ -183,8 +187,7 @@ ImagePatches MineImage(const cv::Mat& gray, uint64_t seed, const MiningOptions& 
       out.view.push_back(v + 1);
       out.point.push_back(static_cast<int>(k));
     }
-    RectifyPatches(views[static_cast<size_t>(v)], vs, o.patch_scale, true, 1, &p);
-    if (p.rows > 0) blocks.push_back(p.clone());
+    add_block(views[static_cast<size_t>(v)], vs);
   }
   if (blocks.empty()) {
     out.patches = cv::Mat(0, 32, CV_8UC1);

@@ -357,17 +357,12 @@ void RankBucket(const GradientPlanes& planes, AnchorSortBuffers* buffers, int32_
     const auto l2 = static_cast<uint64_t>(gx[p] * gx[p] + gy[p] * gy[p]);
     items[i] = {(((s4 << 8) | d4) << 21) | l2, static_cast<uint32_t>(i), p};
   }
-  auto before = [](const Item& l, const Item& r) { return l.rest != r.rest ? l.rest > r.rest : l.index < r.index; };
-  if (n > 24) {
-    std::sort(items.begin(), items.end(), before);  // no allocation, unlike std::stable_sort
-  } else {
-    for (size_t q = 1; q < n; ++q) {  // insertion sort: most buckets are short
-      const Item e = items[q];
-      size_t r = q;
-      for (; r > 0 && before(e, items[r - 1]); --r) items[r] = items[r - 1];
-      items[r] = e;
-    }
-  }
+  // The input index makes every key unique, so std::sort (no allocation,
+  // unlike std::stable_sort; insertion sort on the short buckets most are)
+  // keeps the input order among equal criteria.
+  std::sort(items.begin(), items.end(), [](const Item& l, const Item& r) {
+    return l.rest != r.rest ? l.rest > r.rest : l.index < r.index;
+  });
   // Equal rest as well (clean synthetic edges; in photographs few): by the
   // distance to the centre, which rotations about it keep, then the input
   // order (ties left only in images symmetric under the rotation).
