@@ -618,6 +618,60 @@ TEST(Cli, EvalMatchingMarginsOverOrbMatchThePerPairCounts) {
   EXPECT_NEAR(pooled["margin"].get<double>(), sum / all_orb.size(), 1e-9);
   EXPECT_FALSE(margins["graf"].contains("orb@orb"));
   EXPECT_TRUE(Contains(r.err, "margin over ORB at MMA@3")) << r.err.substr(0, 2000);
+  // The printed command reproduces this run: every option that differs from
+  // its default is in it.
+  EXPECT_EQ(doc["command"],
+            "lowvis eval matching --max 500 --sequences graf,hpatches --descriptors orb,beblid-256");
+}
+
+// A short training run: the mining tolerances and the negative pool reach
+// the trainer (a narrower tolerance mines fewer patches), the manifest and the
+// table header record the command that reproduces the table, and the same
+// command reproduces it byte for byte.
+TEST(Cli, TrainRecordsItsOptionsAndReproducesItsTable) {
+  const std::string york = (fs::path(DataRoot()) / "yorkurban").string();
+  if (!fs::is_directory(york)) GTEST_SKIP() << york << " is absent (set LOWVIS_DATA)";
+  std::vector<std::string> images;
+  for (const auto& e : fs::directory_iterator(york)) {
+    if (e.is_directory()) images.push_back((e.path() / (e.path().filename().string() + ".jpg")).string());
+  }
+  std::sort(images.begin(), images.end());
+  ASSERT_GE(images.size(), 3u);
+  images.resize(3);
+  TempDir dir;
+  auto train = [&](const std::string& out, const std::string& angle) {
+    std::vector<std::string> args = {"train", "hashsift", "--images"};
+    args.insert(args.end(), images.begin(), images.end());
+    std::istringstream fixed(
+        "--bits 256 --steps 20 --views 1 --max-keypoints 300 --points-per-image 150 --holdout-every 3 "
+        "--negative-candidates 64 --max-log-scale 0.3 --threads 1 --quiet");
+    for (std::string w; fixed >> w;) args.push_back(w);
+    args.insert(args.end(), {"--out", out, "--max-angle", angle, "--manifest", out + ".json"});
+    return RunCli(args, dir);
+  };
+  const std::string a = dir / "a.txt", b = dir / "b.txt", c = dir / "c.txt";
+  CliResult r = train(a, "40");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string options = "--negative-candidates 64";
+  const json manifest = json::parse(ReadFile(a + ".json"));
+  const std::string command = manifest["tables"]["hashsift-256"]["command"];
+  EXPECT_TRUE(Contains(command, "--max-angle 40 --max-log-scale 0.3")) << command;
+  EXPECT_TRUE(Contains(command, options)) << command;
+  EXPECT_TRUE(Contains(ReadFile(a), "Trained by: " + command)) << ReadFile(a).substr(0, 400);
+  ASSERT_EQ(train(b, "40").exit_code, 0);
+  // Identical but for the output path in the header's command.
+  auto body = [](const std::string& text) { return text.substr(text.find('\n')); };
+  EXPECT_EQ(body(ReadFile(a)), body(ReadFile(b)));
+  EXPECT_GT(body(ReadFile(a)).size(), 1000u);
+  ASSERT_EQ(train(c, "5").exit_code, 0);
+  const json narrow = json::parse(ReadFile(c + ".json"))["tables"]["hashsift-256"];
+  EXPECT_LT(narrow["train_patches"].get<int>(),
+            manifest["tables"]["hashsift-256"]["train_patches"].get<int>());
+  // Out of range: a usage error naming the option.
+  r = train(dir / "d.txt", "200");
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_TRUE(Contains(r.err, "--max-angle")) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "d.txt"));
 }
 
 TEST(Cli, DemoWritesDrawingsAndRefusesToOverwrite) {

@@ -268,6 +268,17 @@ int RunEvalMatching(const EvalMatchingArgs& args) {
   if (args.mutual) command += " --mutual";
   if (!args.mutual && args.ratio != 0.8f) command += " --ratio " + FormatDouble(args.ratio, 2);
   if (args.max != 2000) command += " --max " + std::to_string(args.max);
+  const EvalMatchingArgs defaults;
+  auto join = [](const std::vector<std::string>& v) {
+    std::string out;
+    for (const std::string& x : v) out += (out.empty() ? "" : ",") + x;
+    return out;
+  };
+  if (args.sequences != defaults.sequences) command += " --sequences " + join(args.sequences);
+  if (args.descriptors != defaults.descriptors) command += " --descriptors " + join(args.descriptors);
+  if (args.synthetic_count != defaults.synthetic_count)
+    command += " --synthetic-count " + std::to_string(args.synthetic_count);
+  if (args.seed != defaults.seed) command += " --seed " + std::to_string(args.seed);
   std::cout << "MMA, MS, mAP and H@t in %; a match is correct below 3 px (MMA@t: below t px); H@t: corner "
                "error <= t px (HPatches homography protocol); ms/img: detect + describe + match per image, "
                "1 thread.\n\n"

@@ -49,6 +49,9 @@ struct TrainArgs {
   double tilt = 1.0;
   double perspective = 0.35;
   double rotation = 30;
+  double max_angle = 25;
+  double max_log_scale = 0.25;
+  int negative_candidates = 256;
   std::string manifest;
   bool quiet = false;
 };
@@ -65,6 +68,8 @@ std::string Command(const TrainArgs& a) {
   if (a.tilt != 1.0) c += " --tilt " + Num(a.tilt);
   if (a.perspective != 0.35) c += " --perspective " + Num(a.perspective);
   if (a.rotation != 30) c += " --rotation " + Num(a.rotation);
+  if (a.max_angle != 25) c += " --max-angle " + Num(a.max_angle);
+  if (a.max_log_scale != 0.25) c += " --max-log-scale " + Num(a.max_log_scale);
   if (a.candidates > 0) c += " --candidates " + std::to_string(a.candidates);
   if (a.method == "beblid" && a.positive_weight != 0.5) c += " --positive-weight " + Num(a.positive_weight);
   if (a.method == "beblid" && a.youden) c += " --youden";
@@ -74,6 +79,7 @@ std::string Command(const TrainArgs& a) {
   if (a.method == "beblid" && a.threshold_steps != 1)
     c += " --threshold-steps " + std::to_string(a.threshold_steps);
   if (a.method == "hashsift") c += " --steps " + std::to_string(a.steps);
+  if (a.negative_candidates != 256) c += " --negative-candidates " + std::to_string(a.negative_candidates);
   if (a.lr > 0) c += " --lr " + Num(a.lr);
   if (a.gamma > 0) c += " --gamma " + Num(a.gamma);
   return c;
@@ -125,6 +131,8 @@ int RunTrain(const TrainArgs& a) {
   m.max_tilt = a.tilt;
   m.max_perspective = a.perspective;
   m.max_rotation_deg = a.rotation;
+  m.max_angle_deg = a.max_angle;
+  m.max_log_scale = a.max_log_scale;
   m.threads = a.threads;
   Timer total;
   std::cerr << "Mining patches from " << train.size() << " training images (" << held.size()
@@ -147,6 +155,7 @@ int RunTrain(const TrainArgs& a) {
   o.positive_weight = a.positive_weight;
   o.youden = a.youden;
   o.steps = a.steps;
+  o.negative_candidates = a.negative_candidates;
   TrainingLog log;
   std::string text;
   const PatchSet* val = held.empty() ? nullptr : &val_set;
@@ -251,10 +260,10 @@ void AddTrainCommand(CLI::App& app, Action* action) {
   cmd->add_option("--steps", a->steps, "HashSIFT: gradient steps")->capture_default_str();
   cmd->add_option("--lr", a->lr, "BAD: softplus slope (0.04); HashSIFT: Adam step (0.003)");
   cmd->add_option("--gamma", a->gamma, "BEBLID: shared weak-learner weight (default 2.8 / bits)");
-  cmd->add_option(
-         "--hard-negatives",
-         a->hard_negatives,
-         "BEBLID: fraction of the negatives re-mined as the hardest of 256 under the descriptor so far")
+  cmd->add_option("--hard-negatives",
+                  a->hard_negatives,
+                  "BEBLID: fraction of the negatives re-mined as the hardest of --negative-candidates under "
+                  "the descriptor so far")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   cmd->add_option("--positive-weight",
@@ -285,6 +294,27 @@ void AddTrainCommand(CLI::App& app, Action* action) {
       ->capture_default_str();
   cmd->add_option("--rotation", a->rotation, "Mining: largest in-plane rotation (degrees)")
       ->check(CLI::Range(0.0, 180.0))
+      ->capture_default_str();
+  cmd->add_option(
+         "--negative-candidates",
+         a->negative_candidates,
+         "Random negatives per anchor of which the hardest under the descriptor so far is taken (BAD, "
+         "HashSIFT, and BEBLID's re-mining)")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  cmd->add_option(
+         "--max-angle",
+         a->max_angle,
+         "Mining: largest orientation error (degrees, against the homography's prediction) of a view "
+         "keypoint taken as the same point")
+      ->check(CLI::Range(0.0, 180.0))
+      ->capture_default_str();
+  cmd->add_option(
+         "--max-log-scale",
+         a->max_log_scale,
+         "Mining: largest |log(size ratio / the homography's ratio)| of a view keypoint taken as the same "
+         "point")
+      ->check(CLI::Range(0.0, 2.0))
       ->capture_default_str();
   cmd->add_option("--manifest", a->manifest, "Record command, seed, inputs and scores in this JSON manifest");
   cmd->add_flag("--quiet", a->quiet, "No progress bar");

@@ -28,6 +28,8 @@ void MiningOptions::Validate() const {
   LOWVIS_CHECK_ARG(max_perspective >= 0 && max_perspective < 1, "max_perspective", "in [0, 1)", max_perspective);
   LOWVIS_CHECK_ARG(max_tilt >= 1 && max_tilt <= 8, "max_tilt", "1..8", max_tilt);
   LOWVIS_CHECK_ARG(max_distance_px > 0, "max_distance_px", "> 0", max_distance_px);
+  LOWVIS_CHECK_ARG(max_log_scale >= 0 && max_log_scale <= 2, "max_log_scale", "0..2", max_log_scale);
+  LOWVIS_CHECK_ARG(max_angle_deg >= 0 && max_angle_deg <= 180, "max_angle_deg", "0..180", max_angle_deg);
   LOWVIS_CHECK_ARG(max_points_per_image >= 1, "max_points_per_image", ">= 1", max_points_per_image);
   LOWVIS_CHECK_ARG(patch_scale > 0, "patch_scale", "> 0", patch_scale);
 }

@@ -66,6 +66,32 @@ TEST(Training, MiningIsDeterministicAndHasPositives) {
   EXPECT_EQ(p.size(), 600);
 }
 
+// The orientation and scale tolerances decide which view keypoints count as
+// the same point: each view keypoint within tolerance for a narrow setting is
+// within it for a wider one, so a wider setting finds more positives.
+TEST(Training, MiningTolerancesGovernThePositives) {
+  std::vector<std::string> train, held;
+  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  auto view_patches = [&](double angle, double log_scale) {
+    MiningOptions m = SmallMining(2);
+    m.max_tilt = 1.5;
+    m.max_angle_deg = angle;
+    m.max_log_scale = log_scale;
+    const PatchSet s = MinePatches(train, 3, m);
+    return static_cast<int>(std::count_if(s.view.begin(), s.view.end(), [](int v) { return v > 0; }));
+  };
+  const int narrow = view_patches(5, 0.05), standard = view_patches(25, 0.25), wide = view_patches(60, 0.5);
+  EXPECT_GT(narrow, 0);
+  EXPECT_LT(narrow, standard);
+  EXPECT_LT(standard, wide);
+  MiningOptions bad = SmallMining(1);
+  bad.max_angle_deg = -1;
+  EXPECT_THROW(MinePatches(train, 3, bad), std::invalid_argument);
+  bad = SmallMining(1);
+  bad.max_log_scale = -0.1;
+  EXPECT_THROW(MinePatches(train, 3, bad), std::invalid_argument);
+}
+
 // A warped view that matches none of the kept points (here: a small image
 // with few corners and strong tilts) adds no patches; it used to add a 0 x 0
 // block that made cv::vconcat throw (`lowvis train hashsift --seed 3` on the

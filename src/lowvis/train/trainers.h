@@ -16,12 +16,14 @@
 //  - BAD (RA-L 2021): greedy selection, one bit per iteration, of the
 //    candidate and threshold that most lower a soft triplet ranking loss
 //    sum softplus(lr * (d(a,p) - d(a,n))) on freshly drawn triplets whose
-//    negative is the hardest of 256 random ones under the current descriptor,
+//    negative is the hardest of negative_candidates (256) random ones under
+//    the current descriptor,
 //    with anchor swap (the harder of d(a,n) and d(p,n)); responses quantised
 //    to 0.1 grey level, thresholds at x.x5.
 //  - HashSIFT (RA-L 2021): the projection W (bits x 129) learned by Adam on a
 //    triplet hinge loss over tanh-relaxed codes (tanh in place of sign), with
-//    in-batch hard-negative mining over 256 candidates and anchor swap.
+//    hard-negative mining over negative_candidates random patches (256 by
+//    default) and anchor swap.
 #pragma once
 
 #include <cstdint>
