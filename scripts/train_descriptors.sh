@@ -51,11 +51,15 @@ for bits in $BITS; do
   # mAP 0.79 -> 0.92 at 256 bits against the weighted accuracy); half of the
   # negatives re-mined as the hardest of 256 every 16 bits; shared weight
   # 5.12 / bits; 1000 random point pairs (x 7 box sizes) per bit (300 gave
-  # held-out matching mAP 0.921 at 256 bits, 1000 gives 0.926).
+  # held-out matching mAP 0.921 at 256 bits, 1000 gives 0.926). The hard
+  # negatives are the hardest of 2048 random ones (256 gave hard-validation
+  # margins over ORB of +0.097-0.100 at 256 bits over three seeds, 1024
+  # +0.105; scripts/hard_validation.sh).
   gamma=$(awk "BEGIN { print 5.12 / $bits }")
   if want beblid; then
     nice "$LOWVIS" train beblid --bits "$bits" --out "$OUT/beblid-$bits.txt" "${common[@]}" \
-      --youden --hard-negatives 0.5 --remine-every 16 --gamma "$gamma" --candidates 1000 --pairs 20000
+      --youden --hard-negatives 0.5 --remine-every 16 --gamma "$gamma" --candidates 1000 --pairs 20000 \
+      --negative-candidates 2048
   fi
   # BAD: hardest of 256 negatives, anchor swap; 20 K triplets per bit at 256
   # bits and 10 K at 512, as the names of the authors' result files say
@@ -66,8 +70,13 @@ for bits in $BITS; do
     nice "$LOWVIS" train bad --bits "$bits" --out "$OUT/bad-$bits.txt" "${common[@]}" --candidates 300 \
       --pairs "$triplets"
   fi
+  # HashSIFT: each triplet's negative is the hardest of 2048 random patches
+  # under the current codes (hard-validation margin over ORB at 512 bits:
+  # 256 -> +0.055-0.058 over three seeds, 1024 -> +0.059-0.062, 2048 -> +0.064
+  # over two, 4096 -> +0.065: the plateau).
   if want hashsift; then
-    nice "$LOWVIS" train hashsift --bits "$bits" --out "$OUT/hashsift-$bits.txt" "${common[@]}"
+    nice "$LOWVIS" train hashsift --bits "$bits" --out "$OUT/hashsift-$bits.txt" "${common[@]}" \
+      --negative-candidates 2048
   fi
 done
 echo "Tables in $OUT; rebuild to embed them."
