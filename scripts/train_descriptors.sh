@@ -49,7 +49,7 @@ for bits in $BITS; do
   # BEBLID: each weak learner chosen by Youden's index (TPR - FPR with the
   # weights normalised per class: the thesis's criterion; held-out matching
   # mAP 0.79 -> 0.92 at 256 bits against the weighted accuracy); half of the
-  # negatives re-mined as the hardest of 256 every 16 bits; shared weight
+  # negatives re-mined every 16 bits as the hardest of a random pool; shared weight
   # 5.12 / bits; 1000 random point pairs (x 7 box sizes) per bit (300 gave
   # held-out matching mAP 0.921 at 256 bits, 1000 gives 0.926). The hard
   # negatives are the hardest of 2048 random ones (256 gave hard-validation
