@@ -88,35 +88,28 @@ std::vector<int32_t> DefaultAnchors(lowvis::internal::GradientPlanes* planes) {
   return anchors;
 }
 
-// The whole drawing order of every anchor (the detector ranks only the
-// anchors still undrawn when their gradient bucket's turn comes, so it pays
-// BM_AnchorBuckets plus part of the ranking).
-void BM_AnchorOrder(benchmark::State& state) {
+// One stage of the anchor ordering on the benchmark image's anchors:
+// "order" is the whole drawing order of every anchor (the detector ranks only
+// the anchors still undrawn when their gradient bucket's turn comes, so it
+// pays "buckets" plus part of the ranking); "buckets" the grouping by
+// gradient alone.
+void BM_AnchorStage(benchmark::State& state,
+                    void (*stage)(const lowvis::internal::GradientPlanes&,
+                                  lowvis::internal::AnchorSortBuffers*,
+                                  std::vector<int32_t>*)) {
   lowvis::internal::GradientPlanes planes;
   const std::vector<int32_t> anchors = DefaultAnchors(&planes);
   lowvis::internal::AnchorSortBuffers buffers;
   std::vector<int32_t> work;
   for (auto _ : state) {
     work = anchors;
-    lowvis::internal::SortAnchors(planes, &buffers, &work);
+    stage(planes, &buffers, &work);
     benchmark::DoNotOptimize(work.data());
   }
   state.counters["anchors"] = static_cast<double>(anchors.size());
 }
-BENCHMARK(BM_AnchorOrder)->Unit(benchmark::kMicrosecond);
-
-void BM_AnchorBuckets(benchmark::State& state) {
-  lowvis::internal::GradientPlanes planes;
-  const std::vector<int32_t> anchors = DefaultAnchors(&planes);
-  lowvis::internal::AnchorSortBuffers buffers;
-  std::vector<int32_t> work;
-  for (auto _ : state) {
-    work = anchors;
-    lowvis::internal::BucketAnchors(planes, &buffers, &work);
-    benchmark::DoNotOptimize(work.data());
-  }
-}
-BENCHMARK(BM_AnchorBuckets)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_AnchorStage, Order, &lowvis::internal::SortAnchors)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_AnchorStage, Buckets, &lowvis::internal::BucketAnchors)->Unit(benchmark::kMicrosecond);
 
 // Full detection; drawing + validation = this minus the three kernels above.
 void BM_ElsedDetect(benchmark::State& state) {

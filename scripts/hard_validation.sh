@@ -25,7 +25,8 @@ if [ ! -d "$DATA/yorkurban" ]; then
   exit 2
 fi
 # The held-out images, chosen as lowvis train --holdout-every 5 chooses them
-# (each group sorted by path in byte order, every fifth from the first).
+# (each group sorted by path in byte order, every fifth from the first; the
+# extensions of lowvis's IsImageFileName).
 photos=(aero1.jpg aloeL.jpg apple.jpg baboon.jpg basketball1.png board.jpg box_in_scene.png
         building.jpg butterfly.jpg ela_original.jpg fruits.jpg home.jpg messi5.jpg orange.jpg
         squirrel_cls.jpg stuff.jpg)
@@ -34,7 +35,8 @@ i=0
 while IFS= read -r f; do
   if [ $((i % 5)) -eq 0 ]; then held+=("$f"); fi
   i=$((i + 1))
-done < <(find "$DATA/yorkurban" -type f \( -iname '*.jpg' -o -iname '*.jpeg' -o -iname '*.png' \) | LC_ALL=C sort)
+done < <(find "$DATA/yorkurban" -type f \( -iname '*.jpg' -o -iname '*.jpeg' -o -iname '*.png' -o -iname '*.ppm' \
+            -o -iname '*.pgm' -o -iname '*.bmp' -o -iname '*.tif' -o -iname '*.tiff' \) | LC_ALL=C sort)
 if [ -d "$OPENCV_DATA" ]; then
   i=0
   while IFS= read -r f; do
