@@ -530,6 +530,17 @@ std::string DataRoot() {
   return (fs::path(LOWVIS_SOURCE_DIR) / ".." / "shared" / "data").lexically_normal().string();
 }
 
+// The first n YorkUrban images (sorted), fewer where the set has fewer.
+std::vector<std::string> FirstYorkUrbanImages(const fs::path& york, size_t n) {
+  std::vector<std::string> images;
+  for (const auto& e : fs::directory_iterator(york)) {
+    if (e.is_directory()) images.push_back((e.path() / (e.path().filename().string() + ".jpg")).string());
+  }
+  std::sort(images.begin(), images.end());
+  if (images.size() > n) images.resize(n);
+  return images;
+}
+
 // ~30 s on a 2-core machine: every detector on the 51 YorkUrban images plus
 // the repeatability pairs.
 TEST(Cli, EvalLinesJsonToStdout) {
@@ -631,13 +642,8 @@ TEST(Cli, EvalMatchingMarginsOverOrbMatchThePerPairCounts) {
 TEST(Cli, TrainRecordsItsOptionsAndReproducesItsTable) {
   const std::string york = (fs::path(DataRoot()) / "yorkurban").string();
   if (!fs::is_directory(york)) GTEST_SKIP() << york << " is absent (set LOWVIS_DATA)";
-  std::vector<std::string> images;
-  for (const auto& e : fs::directory_iterator(york)) {
-    if (e.is_directory()) images.push_back((e.path() / (e.path().filename().string() + ".jpg")).string());
-  }
-  std::sort(images.begin(), images.end());
-  ASSERT_GE(images.size(), 3u);
-  images.resize(3);
+  const std::vector<std::string> images = FirstYorkUrbanImages(york, 3);
+  ASSERT_EQ(images.size(), 3u);
   TempDir dir;
   auto train = [&](const std::string& out, const std::string& angle) {
     std::vector<std::string> args = {"train", "hashsift", "--images"};
@@ -672,6 +678,37 @@ TEST(Cli, TrainRecordsItsOptionsAndReproducesItsTable) {
   EXPECT_EQ(r.exit_code, 2) << r.err;
   EXPECT_TRUE(Contains(r.err, "--max-angle")) << r.err;
   EXPECT_FALSE(fs::exists(dir / "d.txt"));
+}
+
+TEST(Cli, TrainRecordsTheShareOfSameImageNegatives) {
+  const fs::path york = fs::path(DataRoot()) / "yorkurban";
+  if (!fs::is_directory(york)) GTEST_SKIP() << york << " is absent (set LOWVIS_DATA)";
+  const std::vector<std::string> images = FirstYorkUrbanImages(york, 3);
+  ASSERT_EQ(images.size(), 3u);
+  TempDir dir;
+  auto train = [&](const std::string& method, const std::string& out, const std::string& share) {
+    std::vector<std::string> args = {"train", method, "--images"};
+    args.insert(args.end(), images.begin(), images.end());
+    std::istringstream fixed(
+        "--bits 256 --pairs 40 --candidates 4 --steps 10 --views 1 --max-keypoints 300 "
+        "--points-per-image 150 --holdout-every 3 --threads 1 --quiet");
+    for (std::string w; fixed >> w;) args.push_back(w);
+    args.insert(args.end(), {"--out", out, "--same-image-negatives", share, "--manifest", out + ".json"});
+    return RunCli(args, dir);
+  };
+  const std::string a = dir / "a.txt";
+  CliResult r = train("bad", a, "0.25");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string command = json::parse(ReadFile(a + ".json"))["tables"]["bad-256"]["command"];
+  EXPECT_TRUE(Contains(command, "--same-image-negatives 0.25")) << command;
+  // HashSIFT has no same-image pool: a usage error, nothing written.
+  r = train("hashsift", dir / "h.txt", "1");
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_TRUE(Contains(r.err, "--same-image-negatives")) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "h.txt"));
+  r = train("bad", dir / "b.txt", "1.5");
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_TRUE(Contains(r.err, "--same-image-negatives")) << r.err;
 }
 
 TEST(Cli, DemoWritesDrawingsAndRefusesToOverwrite) {

@@ -52,6 +52,7 @@ struct TrainArgs {
   double max_angle = 25;
   double max_log_scale = 0.25;
   int negative_candidates = 256;
+  double same_image_negatives = 0.5;
   std::string manifest;
   bool quiet = false;
 };
@@ -80,6 +81,8 @@ std::string Command(const TrainArgs& a) {
     c += " --threshold-steps " + std::to_string(a.threshold_steps);
   if (a.method == "hashsift") c += " --steps " + std::to_string(a.steps);
   if (a.negative_candidates != 256) c += " --negative-candidates " + std::to_string(a.negative_candidates);
+  if (a.method != "hashsift" && a.same_image_negatives != 0.5)
+    c += " --same-image-negatives " + Num(a.same_image_negatives);
   if (a.lr > 0) c += " --lr " + Num(a.lr);
   if (a.gamma > 0) c += " --gamma " + Num(a.gamma);
   return c;
@@ -99,6 +102,12 @@ int RunTrain(const TrainArgs& a) {
     throw UsageError("--bits: expected 256 or 512, got " + std::to_string(a.bits));
   if (a.holdout_every == 1 || a.holdout_every < 0)
     throw UsageError("--holdout-every: expected 0 (none) or >= 2");
+  if (a.method == "hashsift" && a.same_image_negatives != 0.5) {
+    throw UsageError(
+        "--same-image-negatives: applies to beblid and bad only (HashSIFT draws its negative pool "
+        "from every image), got " +
+        Num(a.same_image_negatives) + " for hashsift");
+  }
   if (!a.force && std::filesystem::exists(a.out)) {
     throw IoError(a.out, "exists (use --force to replace it)");
   }
@@ -156,6 +165,7 @@ int RunTrain(const TrainArgs& a) {
   o.youden = a.youden;
   o.steps = a.steps;
   o.negative_candidates = a.negative_candidates;
+  o.same_image_negatives = a.same_image_negatives;
   TrainingLog log;
   std::string text;
   const PatchSet* val = held.empty() ? nullptr : &val_set;
@@ -301,6 +311,12 @@ void AddTrainCommand(CLI::App& app, Action* action) {
          "Random negatives per anchor of which the hardest under the descriptor so far is taken (BAD, "
          "HashSIFT, and BEBLID's re-mining)")
       ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  cmd->add_option("--same-image-negatives",
+                  a->same_image_negatives,
+                  "BEBLID/BAD: share of the random negatives (and of each hard-negative pool) drawn from "
+                  "the anchor's own image; the rest from any image")
+      ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   cmd->add_option(
          "--max-angle",

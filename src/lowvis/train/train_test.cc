@@ -149,6 +149,39 @@ TEST(Training, BadIsDeterministicLowersItsLossAndSeparatesHeldOut) {
   EXPECT_GT(s.verification_ap, 0.5) << "chance is 1/6";
 }
 
+TEST(Training, SameImageNegativesSetTheShareOfEachPool) {
+  for (const double share : {0.0, 0.25, 0.5, 0.75, 1.0}) {
+    int from_image = 0;
+    for (int k = 0; k < 1000; ++k) {
+      const bool same = NegativeFromAnchorImage(k, share);
+      from_image += same ? 1 : 0;
+      if (share == 0.5) {
+        EXPECT_EQ(same, k % 2 == 0) << "k " << k;
+      }
+    }
+    EXPECT_EQ(from_image, static_cast<int>(std::lround(1000 * share))) << "share " << share;
+  }
+  TrainingOptions o = SmallTraining(1);
+  o.same_image_negatives = 1.5;
+  try {
+    o.Validate();
+    ADD_FAILURE() << "same_image_negatives 1.5 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("same_image_negatives"), std::string::npos) << e.what();
+  }
+  // The share reaches BAD's pools: only negatives from other images give
+  // another selection than the golden one (share 0.5) of the test above.
+  std::vector<std::string> train, held;
+  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  const PatchSet tr = MinePatches(train, 3, SmallMining(2));
+  TrainingLog log;
+  o.same_image_negatives = 0;
+  const BoxTable t = TrainBad(tr, nullptr, o, &log);
+  int differ = 0;
+  for (size_t k = 0; k < kGoldenBad.size(); ++k) differ += t.features[k] == kGoldenBad[k] ? 0 : 1;
+  EXPECT_GT(differ, 0);
+}
+
 TEST(Training, BeblidIsDeterministicAndItsLossDecreases) {
   std::vector<std::string> train, held;
   if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";

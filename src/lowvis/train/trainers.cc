@@ -35,6 +35,10 @@ void TrainingOptions::Validate() const {
       threshold_steps >= 1 && threshold_steps <= 100, "threshold_steps", "in [1, 100]", threshold_steps);
   LOWVIS_CHECK_ARG(triplets >= 10, "triplets", ">= 10", triplets);
   LOWVIS_CHECK_ARG(negative_candidates >= 1, "negative_candidates", ">= 1", negative_candidates);
+  LOWVIS_CHECK_ARG(same_image_negatives >= 0 && same_image_negatives <= 1,
+                   "same_image_negatives",
+                   "in [0, 1]",
+                   same_image_negatives);
   LOWVIS_CHECK_ARG(lr > 0, "lr", "> 0", lr);
   LOWVIS_CHECK_ARG(steps >= 1 && batch >= 8, "steps/batch", "steps >= 1, batch >= 8", batch);
   LOWVIS_CHECK_ARG(validate_every >= 1, "validate_every", ">= 1", validate_every);
@@ -268,6 +272,10 @@ size_t PickCandidate(const std::vector<Candidate>& cands,
 
 }  // namespace
 
+bool NegativeFromAnchorImage(int k, double share) {
+  return std::ceil(static_cast<double>(k + 1) * share) > std::ceil(static_cast<double>(k) * share);
+}
+
 cv::Mat PartialBoxDescriptors(const PatchSet& set, const std::vector<BoxFeature>& features) {
   const int bits = features.size() <= 256 ? 256 : 512;
   std::vector<BoxFeature> padded = features;
@@ -303,7 +311,7 @@ BoxTable TrainBeblid(const PatchSet& train,
   for (int k = 0; k < negatives; ++k) {
     const int a = pool[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(pool.size()) - 1))];
     const std::vector<int>& same = pool_by_image[train.image[static_cast<size_t>(a)]];
-    const int b = k % 2 == 0
+    const int b = NegativeFromAnchorImage(k, o.same_image_negatives)
                       ? same[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(same.size()) - 1))]
                       : pool[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(pool.size()) - 1))];
     if (train.point[static_cast<size_t>(a)] == train.point[static_cast<size_t>(b)]) continue;
@@ -348,7 +356,7 @@ BoxTable TrainBeblid(const PatchSet& train,
       const std::vector<int>& same = by_image[train.image[static_cast<size_t>(a)]];
       std::vector<int>& cn = cand_neg[static_cast<size_t>(h)];
       for (int k = 0; k < o.negative_candidates; ++k) {
-        const int c = k % 2 == 0
+        const int c = NegativeFromAnchorImage(k, o.same_image_negatives)
                           ? same[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(same.size()) - 1))]
                           : rng.UniformInt(0, P - 1);
         if (train.point[static_cast<size_t>(c)] != train.point[static_cast<size_t>(a)]) cn.push_back(c);
@@ -520,7 +528,7 @@ BoxTable TrainBad(const PatchSet& train,
       cn.clear();
       const std::vector<int>& same = by_image[train.image[static_cast<size_t>(ta[static_cast<size_t>(t)])]];
       for (int k = 0; k < o.negative_candidates; ++k) {
-        const int c = k % 2 == 0
+        const int c = NegativeFromAnchorImage(k, o.same_image_negatives)
                           ? same[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(same.size()) - 1))]
                           : rng.UniformInt(0, P - 1);
         if (train.point[static_cast<size_t>(c)] !=

@@ -8,16 +8,17 @@
 //    of each in O(pairs + bins) with a histogram of signed pair weights
 //    (responses quantised to 1 grey level; thresholds at half levels).
 //    With hard_negatives > 0, that fraction of the negatives is re-drawn every
-//    remine_every bits as the hardest of negative_candidates (half from the
-//    anchor's image) under the descriptor so far, and every pair weight is
-//    reset to the boosting weight of its current margin,
+//    remine_every bits as the hardest of negative_candidates (a share
+//    same_image_negatives, 0.5 by default, from the anchor's image) under
+//    the descriptor so far, and every pair weight is reset to the boosting
+//    weight of its current margin,
 //    w ~ w0 exp(-gamma l (K - 2 d_Hamming)), which is what the updates give
 //    a pair that was there from the start.
 //  - BAD (RA-L 2021): greedy selection, one bit per iteration, of the
 //    candidate and threshold that most lower a soft triplet ranking loss
 //    sum softplus(lr * (d(a,p) - d(a,n))) on freshly drawn triplets whose
-//    negative is the hardest of negative_candidates (256) random ones under
-//    the current descriptor,
+//    negative is the hardest of negative_candidates (256) random ones (the
+//    same share from the anchor's image) under the current descriptor,
 //    with anchor swap (the harder of d(a,n) and d(p,n)); responses quantised
 //    to 0.1 grey level, thresholds at x.x5.
 //  - HashSIFT (RA-L 2021): the projection W (bits x 129) learned by Adam on a
@@ -56,6 +57,9 @@ struct TrainingOptions {
                                   // weighted accuracy over both classes
   int triplets = 10000;           // BAD: triplets per iteration
   int negative_candidates = 256;  // BAD/HashSIFT: hard-negative pool per triplet
+  double same_image_negatives = 0.5;  // BEBLID/BAD: share of each pool (and of BEBLID's random
+                                      // negatives) drawn from the anchor's image; candidate k is
+                                      // from it iff ceil((k + 1) f) > ceil(k f) (0.5: k even)
   double lr = 0.04;               // BAD: softplus slope; HashSIFT: Adam step
   int steps = 1500;               // HashSIFT: gradient steps
   int batch = 256;                // HashSIFT: triplets per step
@@ -90,6 +94,12 @@ HashSiftTable TrainHashSift(const PatchSet& train,
 // Descriptors of the first features.size() bits on every patch of `set`
 // (padded with always-zero bits to 256 or 512).
 cv::Mat PartialBoxDescriptors(const PatchSet& set, const std::vector<BoxFeature>& features);
+
+// Whether negative candidate k (k = 0, 1, ...) of a pool is drawn from the
+// anchor's own image under TrainingOptions::same_image_negatives = share: the
+// first n candidates hold ceil(n * share) of them, spread evenly (share 0.5:
+// the even k).
+bool NegativeFromAnchorImage(int k, double share);
 
 // The validation pairs used during training and by `lowvis eval patches`.
 PatchPairs ValidationPairs(const PatchSet& set, uint64_t seed);
