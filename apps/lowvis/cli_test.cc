@@ -541,6 +541,18 @@ std::vector<std::string> FirstYorkUrbanImages(const fs::path& york, size_t n) {
   return images;
 }
 
+// `lowvis train METHOD --images IMAGES... OPTIONS...` as arguments (OPTIONS
+// split at spaces).
+std::vector<std::string> TrainArgs(const std::string& method,
+                                   const std::vector<std::string>& images,
+                                   const std::string& options) {
+  std::vector<std::string> args = {"train", method, "--images"};
+  args.insert(args.end(), images.begin(), images.end());
+  std::istringstream words(options);
+  for (std::string w; words >> w;) args.push_back(w);
+  return args;
+}
+
 // ~30 s on a 2-core machine: every detector on the 51 YorkUrban images plus
 // the repeatability pairs.
 TEST(Cli, EvalLinesJsonToStdout) {
@@ -646,12 +658,11 @@ TEST(Cli, TrainRecordsItsOptionsAndReproducesItsTable) {
   ASSERT_EQ(images.size(), 3u);
   TempDir dir;
   auto train = [&](const std::string& out, const std::string& angle) {
-    std::vector<std::string> args = {"train", "hashsift", "--images"};
-    args.insert(args.end(), images.begin(), images.end());
-    std::istringstream fixed(
+    std::vector<std::string> args = TrainArgs(
+        "hashsift",
+        images,
         "--bits 256 --steps 20 --views 1 --max-keypoints 300 --points-per-image 150 --holdout-every 3 "
         "--negative-candidates 64 --max-log-scale 0.3 --threads 1 --quiet");
-    for (std::string w; fixed >> w;) args.push_back(w);
     args.insert(args.end(), {"--out", out, "--max-angle", angle, "--manifest", out + ".json"});
     return RunCli(args, dir);
   };
@@ -687,12 +698,11 @@ TEST(Cli, TrainRecordsTheShareOfSameImageNegatives) {
   ASSERT_EQ(images.size(), 3u);
   TempDir dir;
   auto train = [&](const std::string& method, const std::string& out, const std::string& share) {
-    std::vector<std::string> args = {"train", method, "--images"};
-    args.insert(args.end(), images.begin(), images.end());
-    std::istringstream fixed(
-        "--bits 256 --pairs 40 --candidates 4 --steps 10 --views 1 --max-keypoints 300 "
-        "--points-per-image 150 --holdout-every 3 --threads 1 --quiet");
-    for (std::string w; fixed >> w;) args.push_back(w);
+    std::vector<std::string> args = TrainArgs(method,
+                                              images,
+                                              "--bits 256 --pairs 40 --candidates 4 --steps 10 --views 1 "
+                                              "--max-keypoints 300 --points-per-image 150 --holdout-every 3 "
+                                              "--threads 1 --quiet");
     args.insert(args.end(), {"--out", out, "--same-image-negatives", share, "--manifest", out + ".json"});
     return RunCli(args, dir);
   };
