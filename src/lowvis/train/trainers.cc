@@ -535,9 +535,8 @@ BoxTable TrainBad(const PatchSet& train,
             train.point[static_cast<size_t>(ta[static_cast<size_t>(t)])])
           cn.push_back(c);
       }
-      if (cn.empty())
-        cn.push_back(g[0] == ta[static_cast<size_t>(t)] ? (ta[static_cast<size_t>(t)] + 1) % P
-                                                        : (ta[static_cast<size_t>(t)] + 1) % P);
+      // Every candidate was the anchor's point: the next patch stands in.
+      if (cn.empty()) cn.push_back((ta[static_cast<size_t>(t)] + 1) % P);
     }
     // Hard negatives and anchor swap under the current descriptor.
     std::vector<int> g_cur(static_cast<size_t>(T));  // d(a,p) - d(a,n)
