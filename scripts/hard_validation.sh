@@ -27,9 +27,7 @@ fi
 # The held-out images, chosen as lowvis train --holdout-every 5 chooses them
 # (each group sorted by path in byte order, every fifth from the first; the
 # extensions of lowvis's IsImageFileName).
-photos=(aero1.jpg aloeL.jpg apple.jpg baboon.jpg basketball1.png board.jpg box_in_scene.png
-        building.jpg butterfly.jpg ela_original.jpg fruits.jpg home.jpg messi5.jpg orange.jpg
-        squirrel_cls.jpg stuff.jpg)
+source "$ROOT/scripts/training_photos.sh"
 held=()
 i=0
 while IFS= read -r f; do
@@ -42,9 +40,10 @@ if [ -d "$OPENCV_DATA" ]; then
   while IFS= read -r f; do
     if [ $((i % 5)) -eq 0 ]; then held+=("$f"); fi
     i=$((i + 1))
-  done < <(for p in "${photos[@]}"; do echo "$OPENCV_DATA/$p"; done | LC_ALL=C sort)
+  done < <(for p in "${training_photos[@]}"; do echo "$OPENCV_DATA/$p"; done | LC_ALL=C sort)
 fi
 if [ ! -d "$SEQUENCES" ]; then
+  rm -rf "$SEQUENCES.tmp"  # our own scratch, left by an interrupted run
   cmake --build "$BUILD" --target lowvis_hard_sequences >/dev/null
   "$BUILD/src/lowvis/train/lowvis_hard_sequences" "$SEQUENCES.tmp" 2.0 "${held[@]}" >/dev/null
   mv "$SEQUENCES.tmp" "$SEQUENCES"

@@ -30,15 +30,10 @@ for b in $BITS; do
 done
 OUT=data/descriptors
 mkdir -p "$OUT"
-# Natural photographs only (no charts, logos, text or chessboards); one image
-# of each stereo/motion pair, so that "other image" negatives are not the
-# same physical point.
-photos=(aero1.jpg aloeL.jpg apple.jpg baboon.jpg basketball1.png board.jpg box_in_scene.png
-        building.jpg butterfly.jpg ela_original.jpg fruits.jpg home.jpg messi5.jpg orange.jpg
-        squirrel_cls.jpg stuff.jpg)
+source "$ROOT/scripts/training_photos.sh"
 images=("$DATA/yorkurban")
 if [ -d "$OPENCV_DATA" ]; then
-  for p in "${photos[@]}"; do images+=("$OPENCV_DATA/$p"); done
+  for p in "${training_photos[@]}"; do images+=("$OPENCV_DATA/$p"); done
 fi
 # Mining: 4 warped views per image, foreshortening as in the synthetic
 # sequences plus an affine tilt up to 1.5 (48 degrees out of plane).

@@ -58,6 +58,7 @@ struct TrainArgs {
 };
 
 std::string Command(const TrainArgs& a) {
+  const TrainArgs d;  // the defaults: an option at its default is left out
   std::string c = "lowvis train " + a.method;
   c += " --images";
   for (const std::string& i : a.images) c += " " + i;
@@ -66,22 +67,24 @@ std::string Command(const TrainArgs& a) {
   c += " --holdout-every " + std::to_string(a.holdout_every) + " --views " + std::to_string(a.views) +
        " --max-keypoints " + std::to_string(a.max_keypoints) + " --points-per-image " +
        std::to_string(a.points_per_image);
-  if (a.tilt != 1.0) c += " --tilt " + Num(a.tilt);
-  if (a.perspective != 0.35) c += " --perspective " + Num(a.perspective);
-  if (a.rotation != 30) c += " --rotation " + Num(a.rotation);
-  if (a.max_angle != 25) c += " --max-angle " + Num(a.max_angle);
-  if (a.max_log_scale != 0.25) c += " --max-log-scale " + Num(a.max_log_scale);
+  if (a.tilt != d.tilt) c += " --tilt " + Num(a.tilt);
+  if (a.perspective != d.perspective) c += " --perspective " + Num(a.perspective);
+  if (a.rotation != d.rotation) c += " --rotation " + Num(a.rotation);
+  if (a.max_angle != d.max_angle) c += " --max-angle " + Num(a.max_angle);
+  if (a.max_log_scale != d.max_log_scale) c += " --max-log-scale " + Num(a.max_log_scale);
   if (a.candidates > 0) c += " --candidates " + std::to_string(a.candidates);
-  if (a.method == "beblid" && a.positive_weight != 0.5) c += " --positive-weight " + Num(a.positive_weight);
+  if (a.method == "beblid" && a.positive_weight != d.positive_weight)
+    c += " --positive-weight " + Num(a.positive_weight);
   if (a.method == "beblid" && a.youden) c += " --youden";
   if (a.method == "beblid" && a.hard_negatives > 0) {
     c += " --hard-negatives " + Num(a.hard_negatives) + " --remine-every " + std::to_string(a.remine_every);
   }
-  if (a.method == "beblid" && a.threshold_steps != 1)
+  if (a.method == "beblid" && a.threshold_steps != d.threshold_steps)
     c += " --threshold-steps " + std::to_string(a.threshold_steps);
   if (a.method == "hashsift") c += " --steps " + std::to_string(a.steps);
-  if (a.negative_candidates != 256) c += " --negative-candidates " + std::to_string(a.negative_candidates);
-  if (a.method != "hashsift" && a.same_image_negatives != 0.5)
+  if (a.negative_candidates != d.negative_candidates)
+    c += " --negative-candidates " + std::to_string(a.negative_candidates);
+  if (a.same_image_negatives != d.same_image_negatives)  // beblid/bad only (RunTrain checks)
     c += " --same-image-negatives " + Num(a.same_image_negatives);
   if (a.lr > 0) c += " --lr " + Num(a.lr);
   if (a.gamma > 0) c += " --gamma " + Num(a.gamma);
@@ -102,7 +105,7 @@ int RunTrain(const TrainArgs& a) {
     throw UsageError("--bits: expected 256 or 512, got " + std::to_string(a.bits));
   if (a.holdout_every == 1 || a.holdout_every < 0)
     throw UsageError("--holdout-every: expected 0 (none) or >= 2");
-  if (a.method == "hashsift" && a.same_image_negatives != 0.5) {
+  if (a.method == "hashsift" && a.same_image_negatives != TrainArgs().same_image_negatives) {
     throw UsageError(
         "--same-image-negatives: applies to beblid and bad only (HashSIFT draws its negative pool "
         "from every image), got " +
