@@ -276,6 +276,19 @@ bool NegativeFromAnchorImage(int k, double share) {
   return std::ceil(static_cast<double>(k + 1) * share) > std::ceil(static_cast<double>(k) * share);
 }
 
+namespace {
+
+// NegativeFromAnchorImage for k = 0 .. n-1, computed once per training run
+// rather than per candidate of every pool (about 80 M candidates per
+// re-mining of BEBLID with 2048-candidate pools).
+std::vector<char> AnchorImageMask(int n, double share) {
+  std::vector<char> mask(static_cast<size_t>(n));
+  for (int k = 0; k < n; ++k) mask[static_cast<size_t>(k)] = NegativeFromAnchorImage(k, share) ? 1 : 0;
+  return mask;
+}
+
+}  // namespace
+
 cv::Mat PartialBoxDescriptors(const PatchSet& set, const std::vector<BoxFeature>& features) {
   const int bits = features.size() <= 256 ? 256 : 512;
   std::vector<BoxFeature> padded = features;
@@ -346,6 +359,7 @@ BoxTable TrainBeblid(const PatchSet& train,
   cv::Mat codes;
   if (hard > 0) codes = cv::Mat(P, o.bits / 8, CV_8U, cv::Scalar(0));
   std::vector<std::vector<int>> cand_neg;
+  const std::vector<char> from_image = AnchorImageMask(o.negative_candidates, o.same_image_negatives);
   auto remine = [&](int bits_so_far) {
     // Anchors and candidate pools drawn on this thread (determinism).
     cand_neg.assign(static_cast<size_t>(hard), {});
@@ -356,7 +370,7 @@ BoxTable TrainBeblid(const PatchSet& train,
       const std::vector<int>& same = by_image[train.image[static_cast<size_t>(a)]];
       std::vector<int>& cn = cand_neg[static_cast<size_t>(h)];
       for (int k = 0; k < o.negative_candidates; ++k) {
-        const int c = NegativeFromAnchorImage(k, o.same_image_negatives)
+        const int c = from_image[static_cast<size_t>(k)] != 0
                           ? same[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(same.size()) - 1))]
                           : rng.UniformInt(0, P - 1);
         if (train.point[static_cast<size_t>(c)] != train.point[static_cast<size_t>(a)]) cn.push_back(c);
@@ -514,6 +528,7 @@ BoxTable TrainBad(const PatchSet& train,
   const int T = o.triplets;
   std::vector<int> ta(static_cast<size_t>(T)), tp(static_cast<size_t>(T)), tn(static_cast<size_t>(T));
   std::vector<std::vector<int>> cand_neg(static_cast<size_t>(T));
+  const std::vector<char> from_image = AnchorImageMask(o.negative_candidates, o.same_image_negatives);
   for (int it = 0; it < o.bits; ++it) {
     // Triplets with their negative pools (drawn on this thread for determinism).
     for (int t = 0; t < T; ++t) {
@@ -528,7 +543,7 @@ BoxTable TrainBad(const PatchSet& train,
       cn.clear();
       const std::vector<int>& same = by_image[train.image[static_cast<size_t>(ta[static_cast<size_t>(t)])]];
       for (int k = 0; k < o.negative_candidates; ++k) {
-        const int c = NegativeFromAnchorImage(k, o.same_image_negatives)
+        const int c = from_image[static_cast<size_t>(k)] != 0
                           ? same[static_cast<size_t>(rng.UniformInt(0, static_cast<int>(same.size()) - 1))]
                           : rng.UniformInt(0, P - 1);
         if (train.point[static_cast<size_t>(c)] !=
