@@ -1,24 +1,33 @@
 // End-to-end tests of the lowvis command-line tool: each test runs the built
 // binary (LOWVIS_CLI_PATH) with stdout and stderr captured into files of a
 // fresh temporary directory, and checks exit codes, messages and outputs.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
-#include <optional>
-#include <sstream>
-#include <string>
-#include <vector>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
+#include <random>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
 
 #ifndef LOWVIS_CLI_PATH
 #error "LOWVIS_CLI_PATH must be defined by the build"
@@ -1211,31 +1220,272 @@ TEST(CliPlace, DatabaseBuildQueryAddAndAnInterruptedAdd) {
   EXPECT_TRUE(Contains(add.out, "added 2, skipped 4")) << add.out;
   EXPECT_EQ(query("later/p5.png")["places"], 6);
 
-  // An add interrupted in the middle of its last record: the complete places
-  // are kept, the torn record is reported and replaced by the next add.
-  fs::resize_file(db, fs::file_size(db) - 100);
-  const json torn = query("later/p5.png");
-  EXPECT_EQ(torn["places"], 5);
-  const CliResult repair = RunCli({"place", "add", "--db", db, "later"}, dir);
-  ASSERT_EQ(repair.exit_code, 0) << repair.err;
-  EXPECT_TRUE(Contains(repair.err, "incomplete last record")) << repair.err;
-  EXPECT_TRUE(Contains(repair.out, "added 1, skipped 1")) << repair.out;
-  const json fixed = query("later/p5.png");
-  EXPECT_EQ(fixed["places"], 6);
-  EXPECT_TRUE(Contains(fixed["queries"][0]["matches"][0]["label"].get<std::string>(), "p5.png"));
-
-  // Corruption inside the file is an error naming the database.
-  {
-    std::fstream f(db, std::ios::in | std::ios::out | std::ios::binary);
-    f.seekp(80);
-    f.put('\x7f');
+  // A committed place is never dropped: the file cut short, or its last
+  // record damaged, is an error naming the database and the record, and
+  // `place add` leaves the file as it is.
+  const std::string good = ReadFile(db);
+  fs::resize_file(db, good.size() - 100);
+  const CliResult cut = RunCli({"place", "query", "--db", db, "map/p0.png"}, dir);
+  EXPECT_EQ(cut.exit_code, 1);
+  EXPECT_TRUE(Contains(cut.err, db + ": truncated: the last commit covers 6 places")) << cut.err;
+  EXPECT_EQ(RunCli({"place", "add", "--db", db, "later"}, dir).exit_code, 1);
+  EXPECT_EQ(fs::file_size(db), good.size() - 100);
+  for (const size_t at : {good.size() - 1, size_t{12288 + 50}}) {
+    std::string flipped = good;
+    flipped[at] = static_cast<char>(flipped[at] ^ 0x01);
+    WriteFile(db, flipped);
+    const CliResult bad = RunCli({"place", "query", "--db", db, "map/p0.png"}, dir);
+    EXPECT_EQ(bad.exit_code, 1);
+    EXPECT_TRUE(Contains(bad.err, db + ": corrupt record " + (at == 12288 + 50 ? "0" : "5"))) << bad.err;
+    const CliResult bad_add = RunCli({"place", "add", "--db", db, "later"}, dir);
+    EXPECT_EQ(bad_add.exit_code, 1);
+    EXPECT_TRUE(Contains(bad_add.err, "corrupt record")) << bad_add.err;
+    EXPECT_EQ(ReadFile(db), flipped);
   }
-  const CliResult bad = RunCli({"place", "query", "--db", db, "map/p0.png"}, dir);
-  EXPECT_EQ(bad.exit_code, 1);
-  EXPECT_TRUE(Contains(bad.err, db)) << bad.err;
+
+  // An add interrupted in the middle of its record, past the last commit:
+  // the places are kept, the torn tail is reported and the next add that
+  // adds a place removes it.
+  WriteFile(db, good + std::string(100, '\x5a'));
+  const CliResult torn = RunCli({"place", "query", "--db", db, "later/p5.png", "--json", "-"}, dir);
+  ASSERT_EQ(torn.exit_code, 0) << torn.err;
+  EXPECT_EQ(json::parse(torn.out)["places"], 6);
+  EXPECT_TRUE(Contains(torn.err, "warning: " + db + ": ignoring 100 bytes")) << torn.err;
+  fs::create_directories(dir.path() / "more");
+  cv::imwrite((dir.path() / "more" / "p6.png").string(), Texture(6));
+  const CliResult repair = RunCli({"place", "add", "--db", db, "later", "more"}, dir);
+  ASSERT_EQ(repair.exit_code, 0) << repair.err;
+  EXPECT_TRUE(Contains(repair.err, "ignoring 100 bytes")) << repair.err;
+  EXPECT_TRUE(Contains(repair.out, "added 1, skipped 2")) << repair.out;
+  const CliResult fixed = RunCli({"place", "query", "--db", db, "more/p6.png", "--json", "-"}, dir);
+  ASSERT_EQ(fixed.exit_code, 0) << fixed.err;
+  EXPECT_FALSE(Contains(fixed.err, "warning")) << fixed.err;
+  EXPECT_EQ(json::parse(fixed.out)["places"], 7);
+  EXPECT_TRUE(
+      Contains(json::parse(fixed.out)["queries"][0]["matches"][0]["label"].get<std::string>(), "p6.png"));
+
   const CliResult missing = RunCli({"place", "query", "--db", "nope.lvdb", "map/p0.png"}, dir);
   EXPECT_EQ(missing.exit_code, 1);
   EXPECT_TRUE(Contains(missing.err, "nope.lvdb")) << missing.err;
+}
+
+namespace {
+
+// FNV-1a 64 of `bytes` (the place database's checksums).
+uint64_t Fnv1a(const std::string& bytes) {
+  uint64_t h = 1469598103934665603ULL;
+  for (const char c : bytes) {
+    h ^= static_cast<unsigned char>(c);
+    h *= 1099511628211ULL;
+  }
+  return h;
+}
+
+// A database of format version 1 (before commit slots) with the places of a
+// version 2 file: its header, version 1, then its records directly.
+std::string AsVersion1(const std::string& v2) {
+  uint32_t name_len = 0;
+  std::memcpy(&name_len, v2.data() + 20, 4);
+  std::string v1 = v2.substr(0, 24 + name_len);
+  const uint32_t version = 1;
+  std::memcpy(&v1[8], &version, 4);
+  const uint64_t h = Fnv1a(v1);
+  v1.append(reinterpret_cast<const char*>(&h), 8);
+  return v1 + v2.substr(3 * 4096);
+}
+
+uint32_t FormatVersion(const std::string& file) {
+  uint32_t v = 0;
+  std::memcpy(&v, file.data() + 8, 4);
+  return v;
+}
+
+// Every label of a database, in insertion order (a query with a --top of
+// every place lists them all; the order is restored from the indices).
+std::vector<std::string> DatabaseLabels(const TempDir& dir, const std::string& db, const std::string& image) {
+  const CliResult q = RunCli({"place", "query", "--db", db, image, "--top", "1000000", "--json", "-"}, dir);
+  EXPECT_EQ(q.exit_code, 0) << q.err;
+  const json doc = json::parse(q.out);
+  std::vector<std::string> labels(doc["places"].get<size_t>());
+  for (const json& m : doc["queries"][0]["matches"]) labels.at(m["index"].get<size_t>()) = m["label"];
+  return labels;
+}
+
+}  // namespace
+
+TEST(CliPlace, AnOldFormatDatabaseIsReadWithAWarningAndUpgradedByAdd) {
+  TempDir dir;
+  fs::create_directories(dir.path() / "map");
+  fs::create_directories(dir.path() / "later");
+  for (int i = 0; i < 3; ++i) cv::imwrite(dir / ("map/p" + std::to_string(i) + ".png"), Texture(i));
+  cv::imwrite(dir / "later/p3.png", Texture(3));
+  const std::string db = dir / "places.lvdb";
+  ASSERT_EQ(
+      RunCli({"place", "build", "--images", "map", "--descriptor", "hog-128x64", "--out", db}, dir).exit_code,
+      0);
+  const std::string v1 = AsVersion1(ReadFile(db));
+  WriteFile(db, v1);
+  const CliResult q = RunCli({"place", "query", "--db", db, "map/p1.png", "--json", "-"}, dir);
+  ASSERT_EQ(q.exit_code, 0) << q.err;
+  EXPECT_TRUE(Contains(q.err, "warning: " + db + ": old format version 1")) << q.err;
+  const json doc = json::parse(q.out);
+  EXPECT_EQ(doc["places"], 3);
+  EXPECT_TRUE(Contains(doc["queries"][0]["matches"][0]["label"].get<std::string>(), "p1.png"));
+  EXPECT_EQ(ReadFile(db), v1);  // reading changes nothing
+
+  const CliResult add = RunCli({"place", "add", "--db", db, "later"}, dir);
+  ASSERT_EQ(add.exit_code, 0) << add.err;
+  EXPECT_TRUE(Contains(add.out, "added 1, skipped 0")) << add.out;
+  EXPECT_TRUE(Contains(add.err, "warning: " + db + ": upgraded from format version 1 to 2")) << add.err;
+  EXPECT_EQ(FormatVersion(ReadFile(db)), 2u);
+  EXPECT_FALSE(fs::exists(db + ".v1-backup"));
+  const std::vector<std::string> labels = DatabaseLabels(dir, db, "map/p0.png");
+  ASSERT_EQ(labels.size(), 4u);
+  EXPECT_TRUE(Contains(labels[0], "map/p0.png"));
+  EXPECT_TRUE(Contains(labels[3], "later/p3.png"));
+  const CliResult clean = RunCli({"place", "query", "--db", db, "map/p0.png"}, dir);
+  EXPECT_FALSE(Contains(clean.err, "warning")) << clean.err;
+}
+
+TEST(CliPlace, AddFailsClearlyWhileAnotherWriterHoldsTheDatabase) {
+  TempDir dir;
+  fs::create_directories(dir.path() / "map");
+  fs::create_directories(dir.path() / "later");
+  cv::imwrite(dir / "map/p0.png", Texture(0));
+  cv::imwrite(dir / "later/p1.png", Texture(1));
+  const std::string db = dir / "places.lvdb";
+  ASSERT_EQ(
+      RunCli({"place", "build", "--images", "map", "--descriptor", "hog-128x64", "--out", db}, dir).exit_code,
+      0);
+  const std::string before = ReadFile(db);
+  const int fd = ::open(db.c_str(), O_RDWR);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);  // as a `place add` in progress holds it
+  const CliResult locked = RunCli({"place", "add", "--db", db, "later"}, dir);
+  EXPECT_EQ(locked.exit_code, 1);
+  EXPECT_TRUE(Contains(locked.err, "lowvis: " + db + ": locked by another process")) << locked.err;
+  EXPECT_EQ(ReadFile(db), before);
+  // Readers need no lock.
+  EXPECT_EQ(RunCli({"place", "query", "--db", db, "map/p0.png"}, dir).exit_code, 0);
+  ::close(fd);
+  const CliResult add = RunCli({"place", "add", "--db", db, "later"}, dir);
+  EXPECT_EQ(add.exit_code, 0) << add.err;
+  EXPECT_TRUE(Contains(add.out, "added 1")) << add.out;
+}
+
+// `lowvis ARGS...` started in `cwd` with stdout and stderr into files; the
+// caller waits for (or kills) it.
+pid_t SpawnCli(const std::vector<std::string>& args,
+               const TempDir& cwd,
+               const std::string& out,
+               const std::string& err) {
+  std::vector<std::string> all = {LOWVIS_CLI_PATH};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int in = ::open("/dev/null", O_RDONLY);
+    if (o < 0 || e < 0 || in < 0 || ::chdir(cwd.path().c_str()) != 0 || ::dup2(o, 1) < 0 ||
+        ::dup2(e, 2) < 0 || ::dup2(in, 0) < 0) {
+      ::_exit(127);
+    }
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+// The places a killed `place add` had reported: its progress line "k / n"
+// is printed after the k-th place is committed.
+int ReportedPlaces(const std::string& err) {
+  int reported = 0;
+  std::istringstream in(err);
+  for (std::string part; std::getline(in, part, '\r');) {
+    int k = 0, n = 0;
+    if (std::sscanf(part.c_str(), " %d / %d", &k, &n) == 2) reported = std::max(reported, k);
+  }
+  return reported;
+}
+
+// 200 runs of `place add` of 4 new images each, killed (SIGKILL) after a
+// random delay: every place a run had reported (progress or summary) is in
+// the database afterwards, in order, and no run ever finds it corrupt.
+TEST(CliPlace, AddKilledAtRandomNeverLosesAReportedPlace) {
+  constexpr int kRuns = 200, kImages = 4;
+  TempDir dir;
+  fs::create_directories(dir.path() / "map");
+  cv::imwrite(dir / "map/p0.png", Texture(0));
+  for (int i = 0; i < kImages; ++i) cv::imwrite(dir / ("src" + std::to_string(i) + ".png"), Texture(10 + i));
+  const std::string db = dir / "places.lvdb";
+  ASSERT_EQ(
+      RunCli({"place", "build", "--images", "map", "--descriptor", "hog-128x64", "--out", db}, dir).exit_code,
+      0);
+  for (int r = 0; r < kRuns + 1; ++r) {
+    const fs::path run = dir.path() / "runs" / ("r" + std::to_string(1000 + r));
+    fs::create_directories(run);
+    for (int i = 0; i < kImages; ++i) {
+      fs::create_hard_link(dir / ("src" + std::to_string(i) + ".png"),
+                           run / ("p" + std::to_string(i) + ".png"));
+    }
+  }
+  auto run_dir = [&](int r) { return (dir.path() / "runs" / ("r" + std::to_string(1000 + r))).string(); };
+  // One complete run sets the scale of the random delays.
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(RunCli({"place", "add", "--db", db, run_dir(0)}, dir).exit_code, 0);
+  const int full_us = static_cast<int>(
+      std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - t0).count());
+  std::vector<std::string> reported_labels;  // absolute paths, in order
+  for (int i = 0; i < kImages; ++i) reported_labels.push_back(run_dir(0) + "/p" + std::to_string(i) + ".png");
+  std::mt19937 rng(20240522);
+  std::uniform_int_distribution<int> delay_us(0, full_us * 6 / 5);
+  int killed = 0, completed = 0, reports = 0;
+  for (int r = 1; r <= kRuns; ++r) {
+    const std::string out = dir / ".kill_out", err = dir / ".kill_err";
+    const pid_t pid = SpawnCli({"place", "add", "--db", db, run_dir(r)}, dir, out, err);
+    ASSERT_GT(pid, 0);
+    std::this_thread::sleep_for(std::chrono::microseconds(delay_us(rng)));
+    ::kill(pid, SIGKILL);
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    const std::string e = ReadFile(err);
+    ASSERT_FALSE(Contains(e, "lowvis: ")) << "run " << r << ": " << e;  // never an error, e.g. corruption
+    int reported = ReportedPlaces(e);
+    if (WIFEXITED(status)) {
+      ASSERT_EQ(WEXITSTATUS(status), 0) << e;
+      EXPECT_TRUE(Contains(ReadFile(out), "added " + std::to_string(kImages))) << ReadFile(out);
+      reported = kImages;
+      ++completed;
+    } else {
+      ++killed;
+    }
+    reports += reported;
+    for (int i = 0; i < reported; ++i) {
+      reported_labels.push_back(run_dir(r) + "/p" + std::to_string(i) + ".png");
+    }
+  }
+  // Every reported place, in order; the others are places in flight, each
+  // of its own run, never twice.
+  const std::vector<std::string> labels = DatabaseLabels(dir, db, "map/p0.png");
+  size_t next = 0;
+  std::set<std::string> seen;
+  for (const std::string& label : labels) {
+    EXPECT_TRUE(seen.insert(label).second) << label;
+    if (next < reported_labels.size() && label == reported_labels[next]) ++next;
+  }
+  EXPECT_EQ(next, reported_labels.size())
+      << "lost: " << (next < reported_labels.size() ? reported_labels[next] : "");
+  EXPECT_LE(labels.size(), 1 + reported_labels.size() + kRuns);
+  // A last add finds a clean database.
+  const CliResult last = RunCli({"place", "add", "--db", db, "map"}, dir);
+  EXPECT_EQ(last.exit_code, 0) << last.err;
+  std::cout << "[ info ] place add: " << kRuns << " runs, " << killed << " killed, " << completed
+            << " completed; " << reports << " places reported, all kept; "
+            << labels.size() - 1 - reported_labels.size() << " unreported in-flight places kept; a run takes "
+            << full_us / 1000 << " ms\n";
 }
 
 TEST(CliPlace, MetricsFromGtHardAndGtSoftMatrices) {

@@ -308,16 +308,23 @@ struct PlaceAddArgs {
   std::vector<std::string> images;
 };
 
-int RunPlaceAdd(const PlaceAddArgs& args) {
-  PlaceDatabase db = PlaceDatabase::Open(args.db);
-  if (db.torn_tail_bytes() > 0) {
-    std::cerr << "warning: " << args.db << ": dropping an incomplete last record (" << db.torn_tail_bytes()
-              << " bytes) left by an interrupted add; " << db.size() << " complete places kept\n";
+// Prints the database's warnings from the `from`-th on, one line each.
+void PrintWarnings(const PlaceDatabase& db, size_t from = 0) {
+  for (size_t i = from; i < db.warnings().size(); ++i) {
+    std::cerr << "warning: " << db.path() << ": " << db.warnings()[i] << "\n";
   }
+}
+
+int RunPlaceAdd(const PlaceAddArgs& args) {
+  // Locked before reading: a second `place add` on the same file fails at once.
+  PlaceDatabase db = PlaceDatabase::Open(args.db, PlaceDatabase::Access::kAppend);
+  PrintWarnings(db);
+  const size_t warned = db.warnings().size();
   const auto desc = CreateGlobalDescriptor(db.descriptor_name());
   const std::vector<std::string> files = CollectImages(args.images);
   size_t skipped = 0;
   const size_t added = AddImages(&db, *desc, files, &skipped);
+  PrintWarnings(db, warned);  // the upgrade of an old file
   std::cout << args.db << ": added " << added << ", skipped " << skipped << " already in the database; "
             << db.size() << " places\n";
   return kExitOk;
@@ -334,9 +341,7 @@ struct PlaceQueryArgs {
 int RunPlaceQuery(const PlaceQueryArgs& args) {
   if (args.top < 1) throw UsageError("--top: expected >= 1, got " + std::to_string(args.top));
   const PlaceDatabase db = PlaceDatabase::Open(args.db);
-  if (db.torn_tail_bytes() > 0) {
-    std::cerr << "warning: " << args.db << ": ignoring an incomplete last record (interrupted add)\n";
-  }
+  PrintWarnings(db);
   const auto desc = CreateGlobalDescriptor(db.descriptor_name());
   StdoutToStderr to_stderr(args.json == "-");
   nlohmann::json queries = nlohmann::json::array();
@@ -408,8 +413,10 @@ void AddPlaceCommand(CLI::App& app, Action* action) {
   build->callback([build_args, action] { *action = [build_args] { return RunPlaceBuild(*build_args); }; });
 
   auto add_args = std::make_shared<PlaceAddArgs>();
-  CLI::App* add = place->add_subcommand(
-      "add", "Append images to a database (each place is synced to disk; paths already present are skipped)");
+  CLI::App* add = place->add_subcommand("add",
+                                        "Append images to a database (each place is committed to disk before "
+                                        "the next; paths already present are skipped; the file is locked "
+                                        "against a second writer)");
   add->add_option("--db", add_args->db, "Database file")->required();
   add->add_option("images", add_args->images, "Image files or directories")->required();
   add->callback([add_args, action] { *action = [add_args] { return RunPlaceAdd(*add_args); }; });
