@@ -9,6 +9,7 @@ PACKAGES=(
   libeigen3-dev libceres-dev
   libcli11-dev nlohmann-json3-dev pybind11-dev python3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  python3-numpy python3-open3d  # scripts/tum_reference.py, scripts/open3d_odometry.py (/usr/bin/python3)
 )
 
 missing=()
