@@ -18,3 +18,9 @@ if(TARGET lowvis_place)
   target_compile_definitions(lowvis_place_benchmark PRIVATE
     LOWVIS_DEFAULT_VOCABULARY="${PROJECT_SOURCE_DIR}/data/vocabulary/orb.lvvoc")
 endif()
+
+if(TARGET lowvis_slam)
+  lowvis_add_benchmark(lowvis_slam_benchmark
+    SOURCES slam_benchmark.cc
+    DEPS lowvis_slam)
+endif()

@@ -1,6 +1,7 @@
 add_executable(lowvis main.cc cli_common.cc cmd_lines.cc cmd_bench.cc cmd_eval.cc cmd_demo.cc
   cmd_vp.cc cmd_features.cc cmd_match.cc cmd_make_sequences.cc cmd_bench_match.cc
-  cmd_eval_matching.cc cmd_place.cc cmd_vocab.cc cmd_train.cc cmd_eval_patches.cc)
+  cmd_eval_matching.cc cmd_place.cc cmd_vocab.cc cmd_train.cc cmd_eval_patches.cc
+  cmd_slam.cc cmd_slam_eval.cc cmd_make_rgbd.cc)
 target_compile_options(lowvis PRIVATE ${LOWVIS_WARNINGS})
 target_link_libraries(lowvis PRIVATE lowvis_baselines lowvis_eval CLI11::CLI11 nlohmann_json::nlohmann_json)
 
@@ -13,7 +14,7 @@ if(LOWVIS_BUILD_TESTS)
 endif()
 
 # Layers that exist are linked; each command file uses only the layers it needs.
-foreach(layer lowvis_geometry lowvis_features lowvis_learned lowvis_vp lowvis_match lowvis_train lowvis_place)
+foreach(layer lowvis_geometry lowvis_features lowvis_learned lowvis_vp lowvis_match lowvis_train lowvis_place lowvis_slam)
   if(TARGET ${layer})
     target_link_libraries(lowvis PRIVATE ${layer})
   endif()

@@ -19,6 +19,7 @@
 #include "lowvis/eval/trajectory_plot.h"
 #include "lowvis/eval/tum.h"
 #include "lowvis/features/descriptor_extractor.h"
+#include "lowvis/slam/slam_options.h"
 
 namespace lowvis::cli {
 namespace {
@@ -31,7 +32,8 @@ struct SlamRunArgs {
   int max_features = 1000;
   std::string camera;
   double speed = 0;
-  std::string out, keyframes_out, json, plot;
+  std::string out, keyframes_out, odometry_out, json, plot;
+  std::vector<std::string> set;
   bool quiet = false;
   bool force = false;
 };
@@ -56,6 +58,7 @@ nlohmann::json SummaryJson(const slam::SlamSummary& s) {
           {"dropped", s.dropped},
           {"front_end_ms",
            {{"median", s.front_end_ms_median}, {"mean", s.front_end_ms_mean}, {"p95", s.front_end_ms_p95}}},
+          {"extract_ms_median", s.extract_ms_median},
           {"back_end_ms", {{"median", s.back_end_ms_median}, {"max", s.back_end_ms_max}}},
           {"optimise_ms", {{"median", s.optimise_ms_median}, {"max", s.optimise_ms_max}}},
           {"nodes", s.nodes},
@@ -80,6 +83,22 @@ nlohmann::json AccuracyJson(const SlamAccuracy& a) {
                    {"rot_rmse_deg", a.rpe.rot_rmse_deg}}}};
 }
 
+// --set KEY=VALUE ...: a bad key or value is a usage error.
+void ApplySetOptions(const std::vector<std::string>& set, slam::SlamOptions* options) {
+  for (const std::string& a : set) {
+    try {
+      slam::SetSlamOption(options, a);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--set: ") + e.what());
+    }
+  }
+  try {
+    options->Validate();
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--set: ") + e.what());
+  }
+}
+
 void RefuseExisting(const std::string& path, bool force) {
   if (!path.empty() && path != "-" && !force && fs::exists(path)) {
     throw IoError(path, "exists (pass --force to replace it)");
@@ -90,6 +109,7 @@ int RunSlamRun(const SlamRunArgs& args) {
   // Refuse before the run: nothing is written unless everything can be.
   RefuseExisting(args.out, args.force);
   RefuseExisting(args.keyframes_out, args.force);
+  RefuseExisting(args.odometry_out, args.force);
   RefuseExisting(args.json, args.force);
   if (!args.plot.empty() && !args.force) {
     RefuseExisting(args.plot + "/trajectory.png", false);
@@ -101,6 +121,7 @@ int RunSlamRun(const SlamRunArgs& args) {
   options.descriptor = args.descriptor;
   options.detector = args.detector;
   options.max_features = args.max_features;
+  ApplySetOptions(args.set, &options);
   SlamRunOptions ro;
   ro.speed = args.speed;
   const Timer timer;
@@ -115,6 +136,19 @@ int RunSlamRun(const SlamRunArgs& args) {
   json["sequence"] = args.sequence;
   json["speed"] = args.speed;
   json["wall_s"] = run.wall_s;
+  json["options"] = DescribeSlamOptions(options);
+  json["per_frame"] = nlohmann::json::array();
+  for (const slam::SlamFrame& f : run.result.frames) {
+    json["per_frame"].push_back({{"timestamp", f.timestamp},
+                                 {"processed", f.processed},
+                                 {"status", slam::TrackingStatusName(f.state.status)},
+                                 {"reason", f.state.reason},
+                                 {"matches", f.state.matches},
+                                 {"inliers", f.state.inliers},
+                                 {"keypoints", f.keypoints},
+                                 {"node", f.node},
+                                 {"front_end_ms", f.front_end_ms}});
+  }
   std::ostringstream report;
   report << "frames " << s.frames << ", processed " << s.processed << ", dropped " << s.dropped
          << ", nodes " << s.nodes << ", links " << s.links << ", loop closures " << s.loop_closures
@@ -131,6 +165,13 @@ int RunSlamRun(const SlamRunArgs& args) {
   if (!sequence.groundtruth.empty() && !run.result.trajectory.empty()) {
     const SlamAccuracy acc = EvaluateSlamTrajectory(sequence.groundtruth, run.result.trajectory);
     json["accuracy"] = AccuracyJson(acc);
+    // The keyframes alone and the front end's own poses (before any optimisation).
+    const AteResult kf = ComputeAte(sequence.groundtruth, run.result.keyframes);
+    const AteResult vo = ComputeAte(sequence.groundtruth, run.result.odometry);
+    json["accuracy"]["keyframes_ate_rmse"] = kf.rmse;
+    json["accuracy"]["odometry_ate_rmse"] = vo.rmse;
+    report << "ATE rmse of the keyframes " << kf.rmse << " m, of the odometry alone " << vo.rmse
+           << " m\n";
     report << "ATE rmse " << acc.ate.rmse << " m over " << acc.ate.pairs << " poses, RPE(1 s) "
            << acc.rpe.trans_rmse << " m / " << acc.rpe.rot_rmse_deg << " deg\n";
     if (!args.plot.empty()) {
@@ -147,6 +188,9 @@ int RunSlamRun(const SlamRunArgs& args) {
   if (!args.keyframes_out.empty()) {
     WriteTextOutput(args.keyframes_out, FormatTumTrajectory(run.result.keyframes), args.force);
   }
+  if (!args.odometry_out.empty()) {
+    WriteTextOutput(args.odometry_out, FormatTumTrajectory(run.result.odometry), args.force);
+  }
   if (!args.json.empty()) WriteJsonOutput(args.json, json, args.force);
   return kExitOk;
 }
@@ -160,6 +204,7 @@ struct SlamCompareArgs {
   int max_frames = 0;
   std::string camera;
   bool real_time = false;
+  std::vector<std::string> set;
   std::string json, plot;
   bool force = false;
 };
@@ -196,6 +241,7 @@ int RunSlamCompare(const SlamCompareArgs& args) {
   o.max_frames = args.max_frames;
   o.simulated = !args.real_time;
   o.slam.max_features = args.max_features;
+  ApplySetOptions(args.set, &o.slam);
   o.log = [](const std::string& line) { std::cerr << line << "\n"; };
   std::vector<RgbdSequence> sequences;
   for (const std::string& dir : args.sequences) sequences.push_back(OpenTumSequence(dir, args.camera));
@@ -280,8 +326,11 @@ void AddSlamCommand(CLI::App& app, Action* action) {
       ->check(CLI::NonNegativeNumber);
   run->add_option("--out", run_args->out, "Trajectory of every frame (TUM format)");
   run->add_option("--keyframes-out", run_args->keyframes_out, "Keyframe trajectory (TUM format)");
+  run->add_option("--odometry-out", run_args->odometry_out,
+                  "The front end's own poses of the same frames, before any optimisation (TUM format)");
   run->add_option("--json", run_args->json, "Summary JSON (- = stdout)");
   run->add_option("--plot", run_args->plot, "Folder for trajectory.png and errors.png (needs groundtruth.txt)");
+  run->add_option("--set", run_args->set, "KEY=VALUE: any SLAM option (see --json's \"options\")");
   run->add_flag("--quiet", run_args->quiet, "No progress bar");
   AddForceFlag(run, &run_args->force);
   run->callback([run_args, action] { *action = [run_args] { return RunSlamRun(*run_args); }; });
@@ -296,6 +345,7 @@ void AddSlamCommand(CLI::App& app, Action* action) {
   compare->add_option("--max-frames", cmp->max_frames, "Only the first N frames of each sequence (0 = all)")
       ->check(CLI::NonNegativeNumber);
   compare->add_option("--camera", cmp->camera, "fr1|fr2|fr3|ros|FILE (default: from each folder)");
+  compare->add_option("--set", cmp->set, "KEY=VALUE: any SLAM option, for every run");
   compare->add_flag("--real-time", cmp->real_time, "Sleep to real time instead of the virtual clock");
   compare->add_option("--json", cmp->json, "Table as JSON (- = stdout)");
   compare->add_option("--plot", cmp->plot, "Folder for ate_vs_speed.png");

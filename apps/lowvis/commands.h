@@ -26,6 +26,8 @@ void AddTrainCommand(CLI::App& app, Action* action);          // lowvis train   
 void AddPlaceCommand(CLI::App& app, Action* action);          // lowvis place ...      cmd_place.cc
 void AddVocabCommand(CLI::App& app, Action* action);          // lowvis vocab train    cmd_vocab.cc
 void AddDemoCommand(CLI::App& app, Action* action);           // lowvis demo           cmd_demo.cc
+void AddMakeRgbdCommand(CLI::App& app, Action* action);       // lowvis make-rgbd      cmd_make_rgbd.cc
+void AddSlamCommand(CLI::App& app, Action* action);           // lowvis slam ...       cmd_slam.cc
 
 // lowvis bench ... (parent: the "bench" subcommand).
 void AddBenchLinesCommand(CLI::App& bench, Action* action);     // cmd_bench.cc
@@ -37,6 +39,9 @@ void AddEvalLinesCommand(CLI::App& eval, Action* action);     // cmd_eval.cc
 void AddEvalVpCommand(CLI::App& eval, Action* action);        // cmd_vp.cc
 void AddEvalMatchingCommand(CLI::App& eval, Action* action);  // cmd_eval_matching.cc
 void AddEvalPatchesCommand(CLI::App& eval, Action* action);   // cmd_eval_patches.cc
+
+// lowvis slam eval (parent: the "slam" subcommand).
+void AddSlamEvalCommand(CLI::App& slam, Action* action);  // cmd_slam_eval.cc
 
 // Sections of `lowvis demo` that live with their commands.
 // cmd_vp.cc: ELSED + FSG + uncalibrated VPs of a BGR image, drawn, with a row

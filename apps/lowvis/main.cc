@@ -39,6 +39,8 @@ int main(int argc, char** argv) {
   AddEvalPatchesCommand(*eval, &action);
   AddPlaceCommand(app, &action);
   AddVocabCommand(app, &action);
+  AddMakeRgbdCommand(app, &action);
+  AddSlamCommand(app, &action);
   AddDemoCommand(app, &action);
   try {
     app.parse(argc, argv);

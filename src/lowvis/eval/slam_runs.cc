@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <exception>
+#include <map>
+#include <mutex>
 #include <thread>
 
 #include "lowvis/core/error.h"
@@ -32,10 +36,73 @@ slam::RgbdFrame LoadFrame(const RgbdFrameFiles& files) {
   RgbdImages images = LoadTumFrame(files);
   slam::RgbdFrame frame;
   frame.timestamp = files.rgb_timestamp;
+  frame.depth_timestamp = files.depth_timestamp;
   frame.image = std::move(images.bgr);
   frame.depth_m = std::move(images.depth_m);
   return frame;
 }
+
+// Loads frames 0..count-1 in a thread, at most kAhead ahead of the consumer.
+class Prefetcher {
+ public:
+  Prefetcher(const RgbdSequence& sequence, int count) : sequence_(sequence), count_(count) {
+    if (count_ > 0) thread_ = std::thread([this] { Run(); });
+  }
+  ~Prefetcher() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+      cv_.notify_all();
+    }
+    if (thread_.joinable()) thread_.join();
+  }
+  Prefetcher(const Prefetcher&) = delete;
+  Prefetcher& operator=(const Prefetcher&) = delete;
+
+  // Frame i (in order); rethrows the loader's IoError.
+  slam::RgbdFrame Take(int i) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    cv_.wait(lock, [this, i] { return loaded_.count(i) != 0 || error_; });
+    if (loaded_.count(i) == 0) std::rethrow_exception(error_);
+    slam::RgbdFrame f = std::move(loaded_[i]);
+    loaded_.erase(i);
+    taken_ = i + 1;
+    cv_.notify_all();
+    return f;
+  }
+
+ private:
+  static constexpr int kAhead = 16;
+  void Run() {
+    for (int i = 0; i < count_; ++i) {
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        cv_.wait(lock, [this, i] { return stop_ || i - taken_ < kAhead; });
+        if (stop_) return;
+      }
+      try {
+        slam::RgbdFrame f = LoadFrame(sequence_.frames[static_cast<size_t>(i)]);
+        std::lock_guard<std::mutex> lock(mutex_);
+        loaded_[i] = std::move(f);
+        cv_.notify_all();
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        error_ = std::current_exception();
+        cv_.notify_all();
+        return;
+      }
+    }
+  }
+  const RgbdSequence& sequence_;
+  const int count_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::map<int, slam::RgbdFrame> loaded_;
+  int taken_ = 0;
+  bool stop_ = false;
+  std::exception_ptr error_;
+  std::thread thread_;
+};
 
 }  // namespace
 
@@ -52,6 +119,10 @@ SlamRun RunSlam(const RgbdSequence& sequence, const slam::SlamOptions& options,
   using Clock = std::chrono::steady_clock;
   const Clock::time_point start = Clock::now();
   const double t0 = total > 0 ? sequence.frames[0].rgb_timestamp : 0;
+  // Real-time playback reads the frames ahead in a thread of its own, as a
+  // camera driver delivers them: decoding must not hold up the clock.
+  const bool real_time = run_options.speed > 0 && !run_options.simulated;
+  Prefetcher prefetch(sequence, real_time ? total : 0);
   double virtual_free = -1;  // simulated: when the front end is free (s after t0 / speed)
   int processed = 0;
   for (int i = 0; i < total; ++i) {
@@ -69,7 +140,7 @@ SlamRun RunSlam(const RgbdSequence& sequence, const slam::SlamOptions& options,
         system.RecordDropped(files.rgb_timestamp);
       }
     } else {
-      slam::RgbdFrame frame = LoadFrame(files);  // before its arrival time
+      slam::RgbdFrame frame = prefetch.Take(i);  // loaded ahead by the prefetch thread
       std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(
                                                 std::chrono::duration<double>(arrival)));
       if (system.TrySubmit(std::move(frame))) ++processed;

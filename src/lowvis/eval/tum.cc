@@ -329,6 +329,11 @@ PinholeCamera ResolveTumCamera(const std::string& camera, const std::string& seq
   }
   fs::path dir(sequence_dir);
   if (dir.filename().empty()) dir = dir.parent_path();  // "seq/" -> "seq"
+  // A sequence that ships its calibration (lowvis make-rgbd writes camera.txt).
+  std::error_code ec;
+  if (!sequence_dir.empty() && fs::is_regular_file(dir / "camera.txt", ec)) {
+    return ReadCameraFile((dir / "camera.txt").string());
+  }
   std::string name = CameraNameIn(dir.filename().string());
   if (name.empty()) name = CameraNameIn(BagNameOfList((dir / "rgb.txt").string()));
   return TumCamera(name.empty() ? "fr1" : name);

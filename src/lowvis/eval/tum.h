@@ -59,7 +59,8 @@ std::vector<std::pair<size_t, size_t>> AssociateTimestamps(const std::vector<dou
 PinholeCamera TumCamera(const std::string& name);
 // `camera` = "fr1" | "fr2" | "fr3" | "ros" | a file holding `fx fy cx cy [k1 k2
 // p1 p2 k3]` ('#' comments allowed; IoError naming it when missing or
-// malformed); "" = chosen from the folder name ("freiburg1"/"fr1" ..., the
+// malformed); "" = the folder's own camera.txt when it has one (as lowvis
+// make-rgbd writes), else chosen from the folder name ("freiburg1"/"fr1" ..., the
 // earliest match), else from the "# file: 'rgbd_dataset_freiburgN_...bag'"
 // header of its rgb.txt, else fr1. The image size is 640x480.
 PinholeCamera ResolveTumCamera(const std::string& camera, const std::string& sequence_dir);

@@ -4,6 +4,9 @@
 #include <cmath>
 #include <limits>
 
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
 #include "lowvis/core/error.h"
 #include "lowvis/match/matcher.h"
 
@@ -17,7 +20,9 @@ void OdometryOptions::Validate() const {
                    ">= min_window_frames (" + std::to_string(min_window_frames) + ")",
                    max_window_frames);
   LOWVIS_CHECK_ARG(ratio > 0 && ratio <= 1, "ratio", "a value in (0, 1]", ratio);
+  LOWVIS_CHECK_ARG(duplicate_radius_m >= 0, "duplicate_radius_m", ">= 0", duplicate_radius_m);
   pnp.Validate();
+  LOWVIS_CHECK_ARG(refine_sigma_px > 0, "refine_sigma_px", "> 0", refine_sigma_px);
   LOWVIS_CHECK_ARG(relocalisation_keyframes >= 0, "relocalisation_keyframes", ">= 0",
                    relocalisation_keyframes);
   LOWVIS_CHECK_ARG(threads >= 0, "threads", ">= 0", threads);
@@ -33,6 +38,96 @@ const char* TrackingStatusName(TrackingStatus status) {
       return "lost";
   }
   return "?";
+}
+
+namespace {
+
+// Reprojection residual of a world point in normalised coordinates, scaled
+// to units of sigma. Pose: angle-axis (3) then translation (3), cam_from_world.
+struct ReprojectionResidual {
+  ReprojectionResidual(const Eigen::Vector3d& x, const cv::Point2d& n, double scale)
+      : x_(x), n_(n), scale_(scale) {}
+  template <typename T>
+  bool operator()(const T* pose, T* residual) const {
+    const T x[3] = {T(x_.x()), T(x_.y()), T(x_.z())};
+    T p[3];
+    ceres::AngleAxisRotatePoint(pose, x, p);
+    for (int i = 0; i < 3; ++i) p[i] += pose[3 + i];
+    if (p[2] <= T(1e-6)) {
+      residual[0] = residual[1] = T(0);
+      return true;
+    }
+    residual[0] = (p[0] / p[2] - T(n_.x)) * T(scale_);
+    residual[1] = (p[1] / p[2] - T(n_.y)) * T(scale_);
+    return true;
+  }
+  Eigen::Vector3d x_;
+  cv::Point2d n_;
+  double scale_;
+};
+
+// Depth residual: the point's depth in the camera against the measured one, in sigmas.
+struct DepthResidual {
+  DepthResidual(const Eigen::Vector3d& x, double z, double sigma) : x_(x), z_(z), sigma_(sigma) {}
+  template <typename T>
+  bool operator()(const T* pose, T* residual) const {
+    const T x[3] = {T(x_.x()), T(x_.y()), T(x_.z())};
+    T p[3];
+    ceres::AngleAxisRotatePoint(pose, x, p);
+    residual[0] = (p[2] + pose[5] - T(z_)) / T(sigma_);
+    return true;
+  }
+  Eigen::Vector3d x_;
+  double z_, sigma_;
+};
+
+double KinectDepthSigma(double z) { return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4); }
+
+}  // namespace
+
+void Odometry::RefineWithDepth(const FrameFeatures& frame, const std::vector<Eigen::Vector3d>& world,
+                               const std::vector<int>& keypoints,
+                               Eigen::Isometry3d* cam_from_world) const {
+  if (world.size() < 6) return;
+  std::vector<cv::Point2f> pixels;
+  pixels.reserve(keypoints.size());
+  for (int k : keypoints) pixels.push_back(frame.keypoints[static_cast<size_t>(k)].pt);
+  const std::vector<cv::Point2d> n = camera_.Normalize(pixels);
+  const Eigen::AngleAxisd aa(cam_from_world->linear());
+  double pose[6];
+  const Eigen::Vector3d r = aa.angle() * aa.axis();
+  for (int i = 0; i < 3; ++i) {
+    pose[i] = r[i];
+    pose[3 + i] = cam_from_world->translation()[i];
+  }
+  ceres::Problem::Options po;
+  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  ceres::HuberLoss huber(2.0);
+  const double scale = 0.5 * (camera_.fx + camera_.fy) / options_.refine_sigma_px;
+  for (size_t i = 0; i < world.size(); ++i) {
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReprojectionResidual, 2, 6>(
+                                 new ReprojectionResidual(world[i], n[i], scale)),
+                             &huber, pose);
+    const auto k = static_cast<size_t>(keypoints[i]);
+    if (frame.HasDepth(k)) {
+      const double z = frame.points_in_cam[k].z();
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<DepthResidual, 1, 6>(
+                                   new DepthResidual(world[i], z, KinectDepthSigma(z))),
+                               &huber, pose);
+    }
+  }
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = 10;
+  so.num_threads = 1;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  const Eigen::Vector3d rv(pose[0], pose[1], pose[2]);
+  Eigen::Isometry3d refined = Eigen::Isometry3d::Identity();
+  if (rv.norm() > 0) refined.linear() = Eigen::AngleAxisd(rv.norm(), rv.normalized()).toRotationMatrix();
+  refined.translation() = Eigen::Vector3d(pose[3], pose[4], pose[5]);
+  if (refined.matrix().allFinite()) *cam_from_world = refined;
 }
 
 Odometry::Odometry(OdometryOptions options, PinholeCamera camera, int descriptor_norm)
@@ -62,35 +157,126 @@ Odometry::Reference Odometry::MakeReference(const std::shared_ptr<const FrameFea
   return ref;
 }
 
-PnpResult Odometry::Estimate(const FrameFeatures& frame, const std::vector<const Reference*>& refs,
-                             int* matches) const {
-  const size_t n = frame.keypoints.size();
-  // Best match of every current keypoint over all references.
-  std::vector<float> best(n, std::numeric_limits<float>::infinity());
-  std::vector<Eigen::Vector3d> point(n);
+PnpResult Odometry::EstimateAgainst(const FrameFeatures& frame, const Reference& ref,
+                                    int* matches) const {
+  *matches = 0;
+  if (ref.descriptors.rows == 0 || frame.keypoints.empty()) return {};
   MatchOptions mo;
   mo.ratio = options_.ratio;
   mo.threads = options_.threads;
-  for (const Reference* ref : refs) {
-    if (ref->descriptors.rows == 0 || n == 0) continue;
-    const std::vector<cv::DMatch> m = Match(frame.descriptors, ref->descriptors, norm_, mo);
-    for (const cv::DMatch& d : m) {
-      const auto q = static_cast<size_t>(d.queryIdx);
-      if (d.distance < best[q]) {
-        best[q] = d.distance;
-        point[q] = ref->points_world[static_cast<size_t>(d.trainIdx)];
-      }
-    }
-  }
+  const std::vector<cv::DMatch> m = Match(frame.descriptors, ref.descriptors, norm_, mo);
   std::vector<Eigen::Vector3d> object;
   std::vector<cv::Point2f> pixels;
-  for (size_t i = 0; i < n; ++i) {
-    if (std::isinf(best[i])) continue;
-    object.push_back(point[i]);
-    pixels.push_back(frame.keypoints[i].pt);
+  for (const cv::DMatch& d : m) {
+    object.push_back(ref.points_world[static_cast<size_t>(d.trainIdx)]);
+    pixels.push_back(frame.keypoints[static_cast<size_t>(d.queryIdx)].pt);
   }
   *matches = static_cast<int>(object.size());
   return EstimatePoseEpnpRansac(object, pixels, camera_, options_.pnp);
+}
+
+PnpResult Odometry::EstimateAgainstWindow(const FrameFeatures& frame, std::vector<int>* match,
+                                          int* matches) const {
+  const size_t n = frame.keypoints.size();
+  match->assign(n, -1);
+  *matches = 0;
+  if (n == 0 || points_.empty()) return {};
+  std::vector<std::vector<cv::DMatch>> knn;
+  KnnMatch(frame.descriptors, point_descriptors_, norm_, 2, options_.threads, &knn);
+  std::vector<Eigen::Vector3d> object;
+  std::vector<cv::Point2f> pixels;
+  std::vector<int> keypoint_of;
+  const double r2 = options_.duplicate_radius_m * options_.duplicate_radius_m;
+  for (size_t i = 0; i < n; ++i) {
+    if (knn[i].empty()) continue;
+    const cv::DMatch& best = knn[i][0];
+    if (knn[i].size() > 1) {
+      const cv::DMatch& second = knn[i][1];
+      const bool same_point =
+          (points_[static_cast<size_t>(best.trainIdx)] - points_[static_cast<size_t>(second.trainIdx)])
+              .squaredNorm() <= r2;
+      if (!same_point && !(best.distance < options_.ratio * second.distance)) continue;
+    }
+    (*match)[i] = best.trainIdx;
+    object.push_back(points_[static_cast<size_t>(best.trainIdx)]);
+    pixels.push_back(frame.keypoints[i].pt);
+    keypoint_of.push_back(static_cast<int>(i));
+  }
+  *matches = static_cast<int>(object.size());
+  PnpResult r = EstimatePoseEpnpRansac(object, pixels, camera_, options_.pnp);
+  if (r.ok && options_.refine_with_depth) {
+    std::vector<Eigen::Vector3d> world;
+    std::vector<int> keypoints;
+    for (int k : r.inliers) {
+      world.push_back(object[static_cast<size_t>(k)]);
+      keypoints.push_back(keypoint_of[static_cast<size_t>(k)]);
+    }
+    RefineWithDepth(frame, world, keypoints, &r.cam_from_world);
+  }
+  // Inliers as keypoint indices.
+  for (int& k : r.inliers) k = keypoint_of[static_cast<size_t>(k)];
+  return r;
+}
+
+void Odometry::UpdateWindow(const FrameFeatures& frame, const Eigen::Isometry3d& world_from_cam,
+                            const std::vector<int>& match, const std::vector<int>& inliers) {
+  const double t = frame.timestamp;
+  window_times_.push_back(t);
+  // The window: the last window_s seconds, at least min_window_frames, at most max_window_frames.
+  while (window_times_.size() > static_cast<size_t>(options_.min_window_frames) &&
+         (t - window_times_.front() > options_.window_s ||
+          window_times_.size() > static_cast<size_t>(options_.max_window_frames))) {
+    window_times_.pop_front();
+  }
+  const double oldest = window_times_.front();
+  // Inliers refresh the points they matched; unmatched keypoints with depth are new points.
+  std::vector<uint8_t> is_inlier(frame.keypoints.size(), 0);
+  for (int k : inliers) is_inlier[static_cast<size_t>(k)] = 1;
+  std::vector<int> fresh;
+  for (size_t i = 0; i < frame.keypoints.size(); ++i) {
+    const int p = match.empty() ? -1 : match[i];
+    if (is_inlier[i] && p >= 0) {
+      const auto pi = static_cast<size_t>(p);
+      frame.descriptors.row(static_cast<int>(i)).copyTo(point_descriptors_.row(p));
+      point_last_seen_[pi] = t;
+      if (frame.HasDepth(i)) points_[pi] = world_from_cam * frame.points_in_cam[i];
+    } else if (p < 0 && frame.HasDepth(i)) {
+      fresh.push_back(static_cast<int>(i));
+    }
+  }
+  // Drop the points no frame of the window saw, then append the new ones.
+  cv::Mat kept_descriptors(0, frame.descriptors.cols, frame.descriptors.type());
+  std::vector<Eigen::Vector3d> kept_points;
+  std::vector<double> kept_seen;
+  std::vector<int> keep;
+  for (size_t p = 0; p < points_.size(); ++p) {
+    if (point_last_seen_[p] >= oldest) keep.push_back(static_cast<int>(p));
+  }
+  const int rows = static_cast<int>(keep.size() + fresh.size());
+  kept_descriptors.create(rows, frame.descriptors.cols, frame.descriptors.type());
+  kept_points.reserve(static_cast<size_t>(rows));
+  kept_seen.reserve(static_cast<size_t>(rows));
+  int r = 0;
+  for (int p : keep) {
+    point_descriptors_.row(p).copyTo(kept_descriptors.row(r++));
+    kept_points.push_back(points_[static_cast<size_t>(p)]);
+    kept_seen.push_back(point_last_seen_[static_cast<size_t>(p)]);
+  }
+  for (int i : fresh) {
+    frame.descriptors.row(i).copyTo(kept_descriptors.row(r++));
+    kept_points.push_back(world_from_cam * frame.points_in_cam[static_cast<size_t>(i)]);
+    kept_seen.push_back(t);
+  }
+  point_descriptors_ = kept_descriptors;
+  points_ = std::move(kept_points);
+  point_last_seen_ = std::move(kept_seen);
+}
+
+void Odometry::ResetWindow() {
+  window_times_.clear();
+  points_.clear();
+  point_last_seen_.clear();
+  point_descriptors_ = cv::Mat();
 }
 
 void Odometry::AddKeyframe(const std::shared_ptr<const FrameFeatures>& frame,
@@ -99,8 +285,8 @@ void Odometry::AddKeyframe(const std::shared_ptr<const FrameFeatures>& frame,
 }
 
 Eigen::Isometry3d Odometry::Restart(const std::shared_ptr<const FrameFeatures>& frame) {
-  window_.clear();
-  window_.push_back(MakeReference(frame, last_pose_));
+  ResetWindow();
+  UpdateWindow(*frame, last_pose_, {}, {});
   initialised_ = true;
   return last_pose_;
 }
@@ -120,23 +306,16 @@ OdometryResult Odometry::Track(const std::shared_ptr<const FrameFeatures>& frame
     last_pose_ = Eigen::Isometry3d::Identity();
     result.world_from_cam = last_pose_;
     result.state.status = TrackingStatus::kOk;
-    window_.push_back(MakeReference(frame, last_pose_));
+    UpdateWindow(*frame, last_pose_, {}, {});
     return result;
   }
-  // The window: the last window_s seconds, at least min_window_frames.
-  while (window_.size() > static_cast<size_t>(options_.min_window_frames) &&
-         (frame->timestamp - window_.front().frame->timestamp > options_.window_s ||
-          window_.size() > static_cast<size_t>(options_.max_window_frames))) {
-    window_.pop_front();
-  }
   PnpResult pnp;
+  std::vector<int> match;
   int matches = 0;
   if (frame->keypoints.empty()) {
     result.state.reason = "no keypoints";
-  } else if (!window_.empty()) {
-    std::vector<const Reference*> refs;
-    for (const Reference& r : window_) refs.push_back(&r);
-    pnp = Estimate(*frame, refs, &matches);
+  } else if (!points_.empty()) {
+    pnp = EstimateAgainstWindow(*frame, &match, &matches);
     result.state.matches = matches;
     result.state.inliers = pnp.num_inliers;
     if (!pnp.ok) {
@@ -149,7 +328,7 @@ OdometryResult Odometry::Track(const std::shared_ptr<const FrameFeatures>& frame
   }
   TrackingStatus status = TrackingStatus::kOk;
   if (!pnp.ok && !frame->keypoints.empty()) {
-    // Relocalisation against the keyframes, most recent first; the best wins.
+    // Relocalisation against the keyframes, most recent first; the most inliers win.
     PnpResult best;
     int best_matches = 0;
     const int tries =
@@ -157,7 +336,7 @@ OdometryResult Odometry::Track(const std::shared_ptr<const FrameFeatures>& frame
     for (int k = 0; k < tries; ++k) {
       const Reference& kf = keyframes_[keyframes_.size() - 1 - static_cast<size_t>(k)];
       int m = 0;
-      PnpResult candidate = Estimate(*frame, {&kf}, &m);
+      PnpResult candidate = EstimateAgainst(*frame, kf, &m);
       if (candidate.ok && candidate.num_inliers > best.num_inliers) {
         best = std::move(candidate);
         best_matches = m;
@@ -169,17 +348,19 @@ OdometryResult Odometry::Track(const std::shared_ptr<const FrameFeatures>& frame
       result.state.inliers = pnp.num_inliers;
       result.state.reason.clear();
       status = TrackingStatus::kRelocalised;
-      window_.clear();  // the window no longer connects to this frame
+      ResetWindow();  // the window no longer connects to this frame
+      match.clear();
+      pnp.inliers.clear();
     } else if (tries > 0) {
-      result.state.reason += "; relocalisation against " + std::to_string(tries) +
-                             " keyframes failed";
+      result.state.reason +=
+          "; relocalisation against " + std::to_string(tries) + " keyframes failed";
     }
   }
   if (!pnp.ok) return result;  // lost: the last pose stands
   last_pose_ = pnp.cam_from_world.inverse();
   result.world_from_cam = last_pose_;
   result.state.status = status;
-  window_.push_back(MakeReference(frame, last_pose_));
+  UpdateWindow(*frame, last_pose_, match, pnp.inliers);
   return result;
 }
 

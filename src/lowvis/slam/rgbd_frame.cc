@@ -47,7 +47,8 @@ double DepthAt(const cv::Mat& depth, const cv::Point2f& pt, const DepthOptions& 
 FrameFeatures ExtractFrameFeatures(const RgbdFrame& frame, const PinholeCamera& camera,
                                    const KeypointDetector& detector,
                                    const DescriptorExtractor& extractor,
-                                   const DepthOptions& options) {
+                                   const DepthOptions& options,
+                                   const Eigen::Isometry3d* cam_from_depth_cam) {
   options.Validate();
   FrameFeatures out;
   out.timestamp = frame.timestamp;
@@ -84,19 +85,35 @@ FrameFeatures ExtractFrameFeatures(const RgbdFrame& frame, const PinholeCamera& 
   const double nan = std::numeric_limits<double>::quiet_NaN();
   out.points_in_cam.assign(out.keypoints.size(), Eigen::Vector3d(nan, nan, nan));
   if (frame.depth_m.empty() || out.keypoints.empty()) return out;
+  // Where each keypoint is in the depth image: moved by the rotation between
+  // the two exposures when it is known (its translation needs the depth).
+  std::vector<cv::Point2f> lookup(out.keypoints.size());
+  for (size_t i = 0; i < out.keypoints.size(); ++i) lookup[i] = out.keypoints[i].pt;
+  if (cam_from_depth_cam != nullptr) {
+    const Eigen::Matrix3d depth_from_cam = cam_from_depth_cam->linear().transpose();
+    const std::vector<cv::Point2d> rays = camera.Normalize(lookup);
+    for (size_t i = 0; i < rays.size(); ++i) {
+      const Eigen::Vector3d r = depth_from_cam * Eigen::Vector3d(rays[i].x, rays[i].y, 1.0);
+      if (r.z() <= 0) continue;
+      const cv::Point2d p = camera.Project(r);
+      lookup[i] = cv::Point2f(static_cast<float>(p.x), static_cast<float>(p.y));
+    }
+  }
   std::vector<cv::Point2f> pixels;
   std::vector<size_t> index;
   std::vector<double> depths;
   for (size_t i = 0; i < out.keypoints.size(); ++i) {
-    const double z = DepthAt(frame.depth_m, out.keypoints[i].pt, options);
+    const double z = DepthAt(frame.depth_m, lookup[i], options);
     if (std::isnan(z)) continue;
-    pixels.push_back(out.keypoints[i].pt);
+    pixels.push_back(lookup[i]);
     index.push_back(i);
     depths.push_back(z);
   }
   const std::vector<cv::Point2d> rays = camera.Normalize(pixels);
   for (size_t k = 0; k < index.size(); ++k) {
-    out.points_in_cam[index[k]] = {rays[k].x * depths[k], rays[k].y * depths[k], depths[k]};
+    Eigen::Vector3d p(rays[k].x * depths[k], rays[k].y * depths[k], depths[k]);
+    if (cam_from_depth_cam != nullptr) p = *cam_from_depth_cam * p;
+    out.points_in_cam[index[k]] = p;
   }
   out.num_with_depth = static_cast<int>(index.size());
   return out;

@@ -187,8 +187,21 @@ void SlamSystem::RunFrontEnd(const RgbdFrame& input) {
   SlamFrame record;
   record.timestamp = input.timestamp;
   record.processed = true;
-  auto features = std::make_shared<FrameFeatures>(
-      ExtractFrameFeatures(input, camera_, *detector_, *extractor_, options_.depth));
+  // The depth camera's pose in the image's frame from the last velocity.
+  std::optional<Eigen::Isometry3d> cam_from_depth;
+  const double lag = input.depth_timestamp - input.timestamp;
+  if (options_.compensate_depth_delay && std::isfinite(lag) && std::abs(lag) > 1e-4 &&
+      tracked_run_ >= 2) {
+    const double dt = previous_[1].timestamp - previous_[0].timestamp;
+    if (dt > 0 && dt < 0.2 && input.timestamp - previous_[1].timestamp < 0.2) {
+      const Eigen::Isometry3d motion =
+          previous_[0].world_from_cam.inverse() * previous_[1].world_from_cam;
+      cam_from_depth = Interpolate(Eigen::Isometry3d::Identity(), motion, lag / dt);
+    }
+  }
+  auto features = std::make_shared<FrameFeatures>(ExtractFrameFeatures(
+      input, camera_, *detector_, *extractor_, options_.depth,
+      cam_from_depth ? &*cam_from_depth : nullptr));
   record.keypoints = static_cast<int>(features->keypoints.size());
   record.extract_ms = features->extract_ms;
   const std::shared_ptr<const FrameFeatures> frame = features;
@@ -210,6 +223,13 @@ void SlamSystem::RunFrontEnd(const RgbdFrame& input) {
     }
   } else {
     lost_run_ = 0;
+  }
+  if (r.tracked()) {
+    previous_[0] = previous_[1];
+    previous_[1] = {input.timestamp, r.world_from_cam};
+    ++tracked_run_;
+  } else {
+    tracked_run_ = 0;
   }
   const bool new_node =
       restart || (r.tracked() && (last_node_ < 0 || NeedsKeyframe(vo_last_node_, r.world_from_cam,
@@ -370,11 +390,12 @@ SlamResult SlamSystem::Finish() {
   s.detector = detector_->Name();
   s.descriptor = extractor_->Name();
   s.frames = static_cast<int>(result.frames.size());
-  std::vector<double> front_ms, per_kp;
+  std::vector<double> front_ms, per_kp, extract_ms;
   double share = 0;
   int tracked = 0;
   for (const SlamFrame& f : frames_) {
     front_ms.push_back(f.front_end_ms);
+    extract_ms.push_back(f.extract_ms);
     if (f.keypoints > 0) per_kp.push_back(1000.0 * f.extract_ms / f.keypoints);
     if (f.state.status == TrackingStatus::kLost) {
       ++s.lost_frames;
@@ -388,6 +409,7 @@ SlamResult SlamSystem::Finish() {
   s.front_end_ms_median = Percentile(front_ms, 0.5);
   s.front_end_ms_mean = Mean(front_ms);
   s.front_end_ms_p95 = Percentile(front_ms, 0.95);
+  s.extract_ms_median = Percentile(extract_ms, 0.5);
   s.back_end_ms_median = Percentile(back_end_ms_, 0.5);
   s.back_end_ms_max = back_end_ms_.empty() ? 0 : *std::max_element(back_end_ms_.begin(),
                                                                      back_end_ms_.end());

@@ -70,6 +70,9 @@ struct SlamOptions {
   // nodes fails (the odometry's relative pose is still used).
   double fallback_sigma_m = 0.02;
   double fallback_sigma_deg = 1.0;
+  // Compensate the delay between depth and image with the odometry's
+  // velocity (see ExtractFrameFeatures) when the frame gives a depth time.
+  bool compensate_depth_delay = true;
   int max_lost_frames = 15;  // consecutive lost frames before tracking restarts (>= 1)
   bool threaded = true;      // false: front and back end run inside Process (tests, profiling)
   void Validate() const;
@@ -95,6 +98,7 @@ struct SlamSummary {
   int lost_frames = 0;
   int restarts = 0;
   double front_end_ms_median = 0, front_end_ms_mean = 0, front_end_ms_p95 = 0;
+  double extract_ms_median = 0;  // the detection + description part of the front end
   double back_end_ms_median = 0, back_end_ms_max = 0;
   double optimise_ms_median = 0, optimise_ms_max = 0;
   // The paper's Table I columns.
@@ -164,6 +168,9 @@ class SlamSystem {
   std::vector<SlamFrame> frames_;
   Eigen::Isometry3d vo_last_node_ = Eigen::Isometry3d::Identity();
   int last_node_ = -1;
+  // The last two tracked odometry poses, for the velocity (front end).
+  StampedPose previous_[2];
+  int tracked_run_ = 0;
   int lost_run_ = 0;
   int losses_ = 0;
   int restarts_ = 0;
