@@ -108,7 +108,9 @@ int RunDemo(const DemoArgs& args) {
             << vp_table.ToString()
             << "\nLocal features, graf1.png -> graf3.png (ground truth H1to3p.xml), up to 2000 keypoints, ratio "
                "test 0.8, USAC homography; matches drawn in graf_matches_<descriptor>.png (green: correct)\n\n"
-            << match_table.ToString() << "\nDrawings: " << fs::absolute(args.out).string() << "/\n";
+            << match_table.ToString() << "\n"
+            << DemoSlam(args.samples, args.out, args.force) << "\nDrawings: " << fs::absolute(args.out).string()
+            << "/\n";
   return kExitOk;
 }
 

@@ -15,6 +15,8 @@
 #include "lowvis/core/error.h"
 #include "lowvis/core/timer.h"
 #include "lowvis/eval/plot.h"
+#include "lowvis/eval/report.h"
+#include "lowvis/eval/rgbd_synthetic.h"
 #include "lowvis/eval/slam_runs.h"
 #include "lowvis/eval/trajectory_plot.h"
 #include "lowvis/eval/tum.h"
@@ -308,6 +310,38 @@ int RunSlamCompare(const SlamCompareArgs& args) {
 }
 
 }  // namespace
+
+std::string DemoSlam(const std::string& samples, const std::string& out, bool force) {
+  // A lap of a room textured with the sample photographs, rendered at 15 Hz.
+  const std::string dir = (fs::path(out) / "slam_loop").string();
+  RgbdSequenceOptions ro;
+  ro.loop_room = true;
+  ro.loop.semi_axis_x_m = 1.3;
+  ro.loop.semi_axis_y_m = 1.0;
+  ro.loop.speed_mps = 0.45;
+  ro.rate_hz = 15;
+  ro.textures = {samples};
+  ro.seed = 5;
+  const Timer render;
+  if (!fs::exists(fs::path(dir) / "groundtruth.txt") || force) WriteSyntheticRgbdSequence(dir, ro, true);
+  const double render_s = render.ElapsedMs() / 1000;
+  const RgbdSequence sequence = OpenTumSequence(dir);
+  const SlamRun run = RunSlam(sequence, slam::SlamOptions{});
+  const SlamAccuracy acc = EvaluateSlamTrajectory(sequence.groundtruth, run.result.trajectory);
+  const AteResult before = ComputeAte(sequence.groundtruth, run.result.odometry);
+  WriteImageOutput((fs::path(out) / "slam_loop_trajectory.png").string(),
+                   RenderTrajectoryTopView(acc.ate, "lowvis slam orb: a rendered room loop"), force);
+  const slam::SlamSummary& s = run.result.summary;
+  MarkdownTable t({"frames", "nodes", "links", "loop links", "ATE odometry (cm)", "ATE SLAM (cm)",
+                   "RPE 1 s (cm / deg)", "front end ms (median)", "back end ms (median)"});
+  t.AddRow({std::to_string(s.frames), std::to_string(s.nodes), std::to_string(s.links),
+            std::to_string(s.loop_closures), FormatDouble(100 * before.rmse, 2),
+            FormatDouble(100 * acc.ate.rmse, 2),
+            FormatDouble(100 * acc.rpe.trans_rmse, 2) + " / " + FormatDouble(acc.rpe.rot_rmse_deg, 2),
+            FormatDouble(s.front_end_ms_median, 1), FormatDouble(s.back_end_ms_median, 1)});
+  return "RGB-D graph SLAM (ORB) on a rendered lap of a room (" + dir + ", rendered in " +
+         FormatDouble(render_s, 1) + " s); trajectory in slam_loop_trajectory.png\n\n" + t.ToString();
+}
 
 void AddSlamCommand(CLI::App& app, Action* action) {
   CLI::App* slam = app.add_subcommand("slam", "RGB-D graph SLAM (Hartmann et al. 2013) on TUM sequences");

@@ -47,5 +47,9 @@ void AddSlamEvalCommand(CLI::App& slam, Action* action);  // cmd_slam_eval.cc
 // cmd_vp.cc: ELSED + FSG + uncalibrated VPs of a BGR image, drawn, with a row
 // of statistics (segments, lines, VPs, zenith, horizon slope, times).
 cv::Mat DemoVanishingPoints(const cv::Mat& image, std::vector<std::string>* row);
+// cmd_slam.cc: renders a lap of a room textured with the photographs of
+// `samples` into OUT/slam_loop (once), runs the SLAM on it, evaluates it
+// and draws OUT/slam_loop_trajectory.png; returns the report section.
+std::string DemoSlam(const std::string& samples, const std::string& out, bool force);
 
 }  // namespace lowvis::cli
