@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian packages, builds (Release, tests on) and runs every CTest
 # test. Tests that need ../shared/data (label "data") skip with a message when
-# the datasets are absent. LOWVIS_SANITIZE=1 runs the suite on the ASan+UBSan build.
+# the datasets are absent; with LOWVIS_REQUIRE_DATA=1 (.ci/run) they fail.
+# LOWVIS_SANITIZE=1 runs the suite on the ASan+UBSan build.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$root/scripts/setup.sh"

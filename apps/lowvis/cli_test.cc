@@ -29,6 +29,8 @@
 #include <thread>
 #include <vector>
 
+#include "lowvis/eval/data_testing.h"
+
 #ifndef LOWVIS_CLI_PATH
 #error "LOWVIS_CLI_PATH must be defined by the build"
 #endif
@@ -566,7 +568,11 @@ std::vector<std::string> TrainArgs(const std::string& method,
 // the repeatability pairs.
 TEST(Cli, EvalLinesJsonToStdout) {
   const std::string york = (fs::path(DataRoot()) / "yorkurban").string();
-  if (!fs::is_directory(york)) GTEST_SKIP() << york << " is absent (set LOWVIS_DATA)";
+  LOWVIS_PATH_OR_SKIP(york, "dataset", "set LOWVIS_DATA");
+  // eval lines passes over an absent graf or HPatches with a note: this test
+  // needs them.
+  LOWVIS_PATH_OR_SKIP(DataRoot() + "/oxford_graf", "dataset", "set LOWVIS_DATA");
+  LOWVIS_PATH_OR_SKIP(DataRoot() + "/hpatches_samples", "dataset", "set LOWVIS_DATA");
   TempDir dir;
   const CliResult r = RunCli({"eval", "lines", "--json", "-"}, dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -586,9 +592,17 @@ TEST(Cli, EvalLinesJsonToStdout) {
     }
     ASSERT_TRUE(e.contains("repeatability"));
     EXPECT_TRUE(e["repeatability"].contains("yorkurban-synthetic")) << e["repeatability"].dump();
+    // The whole sets: 5 graf pairs, 10 HPatches pairs.
+    EXPECT_EQ(e["repeatability"]["oxford_graf"]["pairs"], lowvis::testing::kGrafPairs)
+        << e["repeatability"].dump();
+    EXPECT_EQ(e["repeatability"]["hpatches_samples"]["pairs"], lowvis::testing::kHPatchesPairs)
+        << e["repeatability"].dump();
   }
-  // The tables went to stderr.
+  // The tables went to stderr, over all 51 YorkUrban images.
   EXPECT_TRUE(Contains(r.err, "| detector")) << r.err.substr(0, 2000);
+  const std::string york_title =
+      "### YorkUrban (" + std::to_string(lowvis::testing::kYorkUrbanImages) + " images)";
+  EXPECT_TRUE(Contains(r.err, york_title)) << r.err.substr(0, 2000);
 }
 
 // The margins over ORB recomputed from the per-pair counts of the same run
@@ -597,9 +611,8 @@ TEST(Cli, EvalLinesJsonToStdout) {
 TEST(Cli, EvalMatchingMarginsOverOrbMatchThePerPairCounts) {
   const std::string graf = (fs::path(DataRoot()) / "oxford_graf").string();
   const std::string hp = (fs::path(DataRoot()) / "hpatches_samples").string();
-  if (!fs::is_directory(graf) || !fs::is_directory(hp)) {
-    GTEST_SKIP() << graf << " or " << hp << " is absent (set LOWVIS_DATA)";
-  }
+  LOWVIS_PATH_OR_SKIP(graf, "dataset", "set LOWVIS_DATA");
+  LOWVIS_PATH_OR_SKIP(hp, "dataset", "set LOWVIS_DATA");
   TempDir dir;
   const CliResult r = RunCli({"eval",
                               "matching",
@@ -631,7 +644,8 @@ TEST(Cli, EvalMatchingMarginsOverOrbMatchThePerPairCounts) {
   for (const std::string set : {"graf", "hpatches"}) {
     const std::vector<double> orb = per_pair_mma(set, "orb"), beblid = per_pair_mma(set, "beblid-256");
     ASSERT_EQ(orb.size(), beblid.size());
-    ASSERT_FALSE(orb.empty()) << set;
+    ASSERT_EQ(orb.size(), set == "graf" ? lowvis::testing::kGrafPairs : lowvis::testing::kHPatchesPairs)
+        << set;
     double sum = 0;
     for (size_t i = 0; i < orb.size(); ++i) sum += beblid[i] - orb[i];
     const json& m = margins[set]["beblid-256@orb"];
@@ -662,7 +676,7 @@ TEST(Cli, EvalMatchingMarginsOverOrbMatchThePerPairCounts) {
 // command reproduces it byte for byte.
 TEST(Cli, TrainRecordsItsOptionsAndReproducesItsTable) {
   const std::string york = (fs::path(DataRoot()) / "yorkurban").string();
-  if (!fs::is_directory(york)) GTEST_SKIP() << york << " is absent (set LOWVIS_DATA)";
+  LOWVIS_PATH_OR_SKIP(york, "dataset", "set LOWVIS_DATA");
   const std::vector<std::string> images = FirstYorkUrbanImages(york, 3);
   ASSERT_EQ(images.size(), 3u);
   TempDir dir;
@@ -702,7 +716,7 @@ TEST(Cli, TrainRecordsItsOptionsAndReproducesItsTable) {
 
 TEST(Cli, TrainRecordsTheShareOfSameImageNegatives) {
   const fs::path york = fs::path(DataRoot()) / "yorkurban";
-  if (!fs::is_directory(york)) GTEST_SKIP() << york << " is absent (set LOWVIS_DATA)";
+  LOWVIS_PATH_OR_SKIP(york, "dataset", "set LOWVIS_DATA");
   const std::vector<std::string> images = FirstYorkUrbanImages(york, 3);
   ASSERT_EQ(images.size(), 3u);
   TempDir dir;
@@ -731,7 +745,7 @@ TEST(Cli, TrainRecordsTheShareOfSameImageNegatives) {
 }
 
 TEST(Cli, DemoWritesDrawingsAndRefusesToOverwrite) {
-  if (!fs::is_directory(kSamples)) GTEST_SKIP() << kSamples << " is absent (apt install opencv-doc)";
+  LOWVIS_PATH_OR_SKIP(kSamples, "opencv-doc folder", "apt install opencv-doc");
   TempDir dir;
   const std::string out = dir / "demo";
   CliResult r = RunCli({"demo", "--out", out, "--reps", "1"}, dir);
@@ -747,6 +761,7 @@ TEST(Cli, DemoWritesDrawingsAndRefusesToOverwrite) {
   EXPECT_EQ(drawn.size(), source.size());
   int segments = 0, vps = 0, matches = 0;
   for (const auto& e : fs::directory_iterator(out)) {
+    if (e.path().filename() == "slam_loop") continue;  // the rendered RGB-D sequence of the SLAM section
     EXPECT_EQ(e.path().extension(), ".png") << e.path();
     const std::string name = e.path().filename().string();
     segments += Contains(name, "_elsed.png") ? 1 : 0;
@@ -758,6 +773,10 @@ TEST(Cli, DemoWritesDrawingsAndRefusesToOverwrite) {
   EXPECT_GE(matches, 6);  // orb, brief, brisk, akaze, kaze, sift at least
   EXPECT_TRUE(Contains(r.out, "graf1.png -> graf3.png")) << r.out;
   EXPECT_TRUE(Contains(r.out, "| orb")) << r.out;
+  // The SLAM section: a rendered loop, run and evaluated, its trajectory drawn.
+  EXPECT_TRUE(Contains(r.out, "RGB-D graph SLAM")) << r.out;
+  EXPECT_TRUE(fs::exists(fs::path(out) / "slam_loop" / "groundtruth.txt"));
+  EXPECT_FALSE(cv::imread((fs::path(out) / "slam_loop_trajectory.png").string()).empty());
 
   const std::string before = ReadFile(building);
   const auto mtime = fs::last_write_time(building);
@@ -799,7 +818,7 @@ TEST(Cli, BenchMatchUsageErrorsAndMissingData) {
 // A few seconds: ORB on a few YorkUrban images, one timed run of each kernel.
 TEST(Cli, BenchMatchJsonRowsAreIdenticalToOpenCv) {
   const std::string york = DataRoot() + "/yorkurban";
-  if (!fs::is_directory(york)) GTEST_SKIP() << york << " is absent (set LOWVIS_DATA)";
+  LOWVIS_PATH_OR_SKIP(york, "dataset", "set LOWVIS_DATA");
   TempDir dir;
   const CliResult r = RunCli({"bench", "match", "--reps", "1", "--threads", "2", "--json", "-"}, dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -890,7 +909,7 @@ TEST(CliVp, TooFewLinesIsAStatusNotAnError) {
 
 TEST(CliVp, JsonSchemaOnABuilding) {
   const std::string building = std::string(kSamples) + "/building.jpg";
-  if (!fs::exists(building)) GTEST_SKIP() << building << " is absent (apt install opencv-doc)";
+  LOWVIS_PATH_OR_SKIP(building, "opencv-doc file", "apt install opencv-doc");
   TempDir dir;
   for (const bool calibrated : {false, true}) {
     for (const std::string& seg : {std::string("elsed"), std::string("lsd")}) {
@@ -979,7 +998,7 @@ TEST(CliVp, JsonSchemaOnABuilding) {
 
 TEST(CliVp, DrawColoursSegmentsAndRefusesToOverwrite) {
   const std::string building = std::string(kSamples) + "/building.jpg";
-  if (!fs::exists(building)) GTEST_SKIP() << building << " is absent (apt install opencv-doc)";
+  LOWVIS_PATH_OR_SKIP(building, "opencv-doc file", "apt install opencv-doc");
   TempDir dir;
   const std::string draw = dir / "drawn";
   CliResult r = RunCli({"vp", building, "--draw", draw}, dir);
@@ -1009,7 +1028,7 @@ TEST(CliVp, EvalNamesAMissingDataset) {
 
 TEST(CliVp, EvalJsonToStdoutAndPlot) {
   const std::string york = (fs::path(DataRoot()) / "yorkurban").string();
-  if (!fs::is_directory(york)) GTEST_SKIP() << york << " is absent (set LOWVIS_DATA)";
+  LOWVIS_PATH_OR_SKIP(york, "dataset", "set LOWVIS_DATA");
   TempDir dir;
   const std::string plot = dir / "plots";
   const CliResult r = RunCli({"eval", "vp", "--json", "-", "--plot", plot}, dir);
@@ -1017,6 +1036,7 @@ TEST(CliVp, EvalJsonToStdoutAndPlot) {
   json doc;
   ASSERT_NO_THROW(doc = json::parse(r.out)) << r.out.substr(0, 2000);
   EXPECT_EQ(doc["command"], "lowvis eval vp --plot " + plot);
+  EXPECT_EQ(doc["images"], lowvis::testing::kYorkUrbanImages);
   ASSERT_EQ(doc["results"].size(), 12u);
   for (const json& v : doc["results"]) {
     const double auc = v["horizon_auc_percent"];
@@ -1039,7 +1059,7 @@ TEST(CliVp, EvalJsonToStdoutAndPlot) {
 }
 
 TEST(CliVp, DemoDrawsTheVanishingPointsOfTheBuildings) {
-  if (!fs::is_directory(kSamples)) GTEST_SKIP() << kSamples << " is absent (apt install opencv-doc)";
+  LOWVIS_PATH_OR_SKIP(kSamples, "opencv-doc folder", "apt install opencv-doc");
   TempDir dir;
   const std::string out = dir / "demo";
   const CliResult r = RunCli({"demo", "--out", out, "--reps", "1"}, dir);
@@ -1146,7 +1166,7 @@ TEST(CliFeatures, BenchNamesAMissingDataset) {
 
 TEST(CliPlace, MetricsJsonReproducesVprBenchAndBadArgumentsAreUsageErrors) {
   const std::string scores = DataRoot() + "/vprbench_scores";
-  if (!fs::is_directory(scores)) GTEST_SKIP() << scores << " is absent (set LOWVIS_DATA)";
+  LOWVIS_PATH_OR_SKIP(scores, "dataset", "set LOWVIS_DATA");
   TempDir dir;
   const CliResult r = RunCli({"place", "metrics", "--scores", scores + "/corridor_HOG_scores.csv", "--gt",
                               scores + "/corridor_groundtruth.csv", "--json", "-"},
@@ -1527,12 +1547,16 @@ TEST(CliPlace, MetricsFromGtHardAndGtSoftMatrices) {
 
 TEST(CliPlace, EvalBowAndRepositoryRowsOnCorridor) {
   const std::string corridor = DataRoot() + "/vprbench_corridor";
-  if (!fs::is_directory(corridor)) GTEST_SKIP() << corridor << " is absent (set LOWVIS_DATA)";
+  LOWVIS_PATH_OR_SKIP(corridor, "dataset", "set LOWVIS_DATA");
   TempDir dir;
   const CliResult r =
       RunCli({"place", "eval", "--dataset", corridor, "--descriptors", "bow-orb,gfr-orb", "--json", "-"}, dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const json doc = json::parse(r.out);
+  // The whole set (the table went to stderr).
+  const std::string size = "(" + std::to_string(lowvis::testing::kCorridorQueries) + " queries, " +
+                           std::to_string(lowvis::testing::kCorridorQueries) + " references)";
+  EXPECT_TRUE(Contains(r.err, size)) << r.err.substr(0, 2000);
   ASSERT_EQ(doc["results"].size(), 2u);
   for (const json& row : doc["results"]) {
     // Far above chance (5 true references of 111: R@1 about 0.045).

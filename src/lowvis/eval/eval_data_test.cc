@@ -1,5 +1,6 @@
 // Tests on the real datasets under LOWVIS_DATA (label "data"); each test skips
-// with the missing path when its dataset is absent.
+// with the missing path when its dataset is absent (fails with
+// LOWVIS_REQUIRE_DATA=1), and asserts the dataset's size.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -9,8 +10,11 @@
 
 #include <gtest/gtest.h>
 
-#include "lowvis/eval/data.h"
+#include "lowvis/eval/data_testing.h"
 #include "lowvis/eval/homography_io.h"
+#include "lowvis/eval/line_runs.h"
+#include "lowvis/eval/npy.h"
+#include "lowvis/eval/place_datasets.h"
 #include "lowvis/eval/yorkurban.h"
 
 namespace lowvis {
@@ -24,21 +28,17 @@ double Median(std::vector<double> v) {
   return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-class YorkUrbanData : public testing::Test {
+class YorkUrbanData : public ::testing::Test {
  protected:
   void SetUp() override {
-    const std::optional<std::string> dir = FindDataset("yorkurban");
-    if (!dir) {
-      GTEST_SKIP() << "YorkUrban dataset not found at " << DataRoot()
-                   << "/yorkurban (set LOWVIS_DATA to the datasets folder)";
-    }
-    dataset_ = LoadYorkUrban(*dir);
+    LOWVIS_DATASET_OR_SKIP(dir, "yorkurban");
+    dataset_ = LoadYorkUrban(dir);
+    ASSERT_EQ(dataset_.images.size(), testing::kYorkUrbanImages) << dir;
   }
   YorkUrbanDataset dataset_;
 };
 
 TEST_F(YorkUrbanData, LoadsEveryImageWithSegmentsAndUnitVps) {
-  EXPECT_GE(dataset_.images.size(), 51u);
   EXPECT_NEAR(dataset_.camera.fx, 674.917975, 1e-6);
   EXPECT_NEAR(dataset_.camera.cx, 306.551305, 1e-6);
   for (const YorkUrbanImage& image : dataset_.images) {
@@ -99,35 +99,61 @@ TEST_F(YorkUrbanData, HorizonIsFinite) {
 }
 
 TEST(OxfordGraf, HomographyTextEqualsOpenCvSample) {
-  const std::optional<std::string> dir = FindDataset("oxford_graf");
-  if (!dir) GTEST_SKIP() << "dataset not found at " << DataRoot() << "/oxford_graf";
+  LOWVIS_DATASET_OR_SKIP(dir, "oxford_graf");
   const std::string xml = "/usr/share/doc/opencv-doc/examples/data/H1to3p.xml";
-  if (!fs::exists(xml)) GTEST_SKIP() << "OpenCV sample " << xml << " is absent (opencv-doc)";
-  const cv::Matx33d text = ReadHomography(*dir + "/H1to3p");
+  LOWVIS_PATH_OR_SKIP(xml, "opencv-doc file", "apt install opencv-doc");
+  const cv::Matx33d text = ReadHomography(dir + "/H1to3p");
   const cv::Matx33d sample = ReadHomography(xml);
   for (int i = 0; i < 9; ++i) EXPECT_NEAR(text.val[i], sample.val[i], 1e-6) << i;
 }
 
 TEST(OxfordGraf, AllHomographiesParse) {
-  const std::optional<std::string> dir = FindDataset("oxford_graf");
-  if (!dir) GTEST_SKIP() << "dataset not found at " << DataRoot() << "/oxford_graf";
+  LOWVIS_DATASET_OR_SKIP(dir, "oxford_graf");
   for (int k = 2; k <= 6; ++k) {
-    const cv::Matx33d h = ReadHomography(*dir + "/H1to" + std::to_string(k) + "p");
+    const cv::Matx33d h = ReadHomography(dir + "/H1to" + std::to_string(k) + "p");
     EXPECT_NEAR(h(2, 2), 1, 1e-6);
   }
+  EXPECT_EQ(LoadOxfordPairs(dir).size(), testing::kGrafPairs);
 }
 
+// A file missing inside a present dataset fails: it is a broken copy, not an
+// absent dataset.
 TEST(HPatches, HomographiesParse) {
-  const std::optional<std::string> dir = FindDataset("hpatches_samples");
-  if (!dir) GTEST_SKIP() << "dataset not found at " << DataRoot() << "/hpatches_samples";
+  LOWVIS_DATASET_OR_SKIP(dir, "hpatches_samples");
   for (const std::string seq : {"v_churchill", "v_wormhole"}) {
     for (int k = 2; k <= 6; ++k) {
-      const std::string path = *dir + "/imgs/" + seq + "/H_1_" + std::to_string(k);
-      if (!fs::exists(path)) GTEST_SKIP() << "missing " << path;
+      const std::string path = dir + "/imgs/" + seq + "/H_1_" + std::to_string(k);
+      EXPECT_TRUE(fs::is_regular_file(path)) << "missing " << path;
+      if (!fs::is_regular_file(path)) continue;
       const cv::Matx33d h = ReadHomography(path);
       EXPECT_GT(std::abs(cv::determinant(h)), 0) << path;
     }
   }
+  // LoadHPatchesPairs passes over a sequence or pair without ground truth
+  // (v_calder has none): the count is what catches a missing H_1_k.
+  EXPECT_EQ(LoadHPatchesPairs(dir + "/imgs").size(), testing::kHPatchesPairs);
+}
+
+// VPR-Bench's ground truth of 13 datasets (vprbench_gt's 12 and corridor):
+// the .npy reader against the CSV conversions.
+TEST(NpyData, EveryVprBenchGroundTruthNpyEqualsItsCsv) {
+  LOWVIS_DATASET_OR_SKIP(root, "vprbench_gt");
+  LOWVIS_DATASET_OR_SKIP(corridor, "vprbench_corridor");
+  size_t checked = 0;
+  std::vector<fs::path> dirs = {corridor};
+  for (const auto& e : fs::directory_iterator(root)) {
+    if (e.is_directory()) dirs.push_back(e.path());
+  }
+  // Every dataset folder has both files: one missing fails, not passes unread.
+  for (const fs::path& d : dirs) {
+    const fs::path npy = d / "ground_truth_new.npy", csv = d / "ground_truth_new.csv";
+    EXPECT_TRUE(fs::is_regular_file(npy)) << "missing " << npy;
+    EXPECT_TRUE(fs::is_regular_file(csv)) << "missing " << csv;
+    if (!fs::is_regular_file(npy) || !fs::is_regular_file(csv)) continue;
+    EXPECT_EQ(ReadVprBenchGroundTruthNpy(npy.string()), ReadPlaceGroundTruthCsv(csv.string())) << d;
+    ++checked;
+  }
+  EXPECT_EQ(checked, testing::kVprBenchGtFiles);
 }
 
 }  // namespace

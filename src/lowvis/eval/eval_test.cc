@@ -16,6 +16,7 @@
 
 #include "lowvis/core/error.h"
 #include "lowvis/eval/data.h"
+#include "lowvis/eval/data_testing.h"
 #include "lowvis/eval/homography_io.h"
 #include "lowvis/eval/line_runs.h"
 #include "lowvis/eval/report.h"
@@ -31,7 +32,7 @@ namespace fs = std::filesystem;
 class TempDir {
  public:
   TempDir() {
-    const testing::TestInfo* info = testing::UnitTest::GetInstance()->current_test_info();
+    const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
     path_ = fs::temp_directory_path() /
             ("lowvis_eval_" + std::string(info->test_suite_name()) + "_" + info->name() + "_" +
              std::to_string(::getpid()));
@@ -149,7 +150,7 @@ TEST(ReadHomography, ReadsOpenCvYamlWritten) {
 
 TEST(ReadHomography, ReadsOpenCvDocXml) {
   const std::string path = "/usr/share/doc/opencv-doc/examples/data/H1to3p.xml";
-  if (!fs::exists(path)) GTEST_SKIP() << "OpenCV sample " << path << " is absent (opencv-doc)";
+  LOWVIS_PATH_OR_SKIP(path, "opencv-doc file", "apt install opencv-doc");
   const cv::Matx33d h = ReadHomography(path);
   EXPECT_DOUBLE_EQ(h(0, 0), 7.6285898e-01);
   EXPECT_DOUBLE_EQ(h(0, 2), 2.2567123e+02);

@@ -6,7 +6,6 @@
 #include <gtest/gtest.h>
 
 #include "lowvis/core/error.h"
-#include "lowvis/eval/data.h"
 #include "lowvis/eval/place_datasets.h"
 
 namespace lowvis {
@@ -100,21 +99,6 @@ TEST_F(NpyTest, VprBenchObjectArrayByTheRestrictedUnpickler) {
   std::string evil = kPickle;
   evil.replace(evil.find("ndarray"), 7, "system!");
   EXPECT_THROW(ReadVprBenchGroundTruthNpy(Write("evil.npy", header, evil)), IoError);
-}
-
-TEST(NpyData, EveryVprBenchGroundTruthNpyEqualsItsCsv) {
-  const auto root = FindDataset("vprbench_gt");
-  if (!root) GTEST_SKIP() << DataRoot() << "/vprbench_gt is absent (set LOWVIS_DATA)";
-  int checked = 0;
-  std::vector<fs::path> dirs = {fs::path(DataRoot()) / "vprbench_corridor"};
-  for (const auto& e : fs::directory_iterator(*root)) dirs.push_back(e.path());
-  for (const fs::path& d : dirs) {
-    const fs::path npy = d / "ground_truth_new.npy", csv = d / "ground_truth_new.csv";
-    if (!fs::exists(npy) || !fs::exists(csv)) continue;
-    EXPECT_EQ(ReadVprBenchGroundTruthNpy(npy.string()), ReadPlaceGroundTruthCsv(csv.string())) << d;
-    ++checked;
-  }
-  EXPECT_GE(checked, 13);
 }
 
 }  // namespace

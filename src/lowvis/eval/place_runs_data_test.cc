@@ -1,10 +1,11 @@
 // The place-recognition targets of issue 6 on the real datasets (skipped
-// where they are absent).
+// where they are absent, failed with LOWVIS_REQUIRE_DATA=1), on the whole
+// datasets: their sizes are asserted.
 #include "lowvis/eval/place_runs.h"
 
 #include <gtest/gtest.h>
 
-#include "lowvis/eval/data.h"
+#include "lowvis/eval/data_testing.h"
 #include "lowvis/eval/vpr_metrics.h"
 #include "lowvis/place/sequence_matching.h"
 
@@ -12,9 +13,11 @@ namespace lowvis {
 namespace {
 
 TEST(PlaceTargets, CorridorHogGistAndLocalFeatureMethods) {
-  const auto dir = FindDataset("vprbench_corridor");
-  if (!dir) GTEST_SKIP() << DataRoot() << "/vprbench_corridor is absent (set LOWVIS_DATA)";
-  const PlaceDataset data = LoadVprBenchLayout(*dir);
+  LOWVIS_DATASET_OR_SKIP(dir, "vprbench_corridor");
+  const PlaceDataset data = LoadVprBenchLayout(dir);
+  ASSERT_EQ(data.queries.size(), testing::kCorridorQueries) << dir;
+  ASSERT_EQ(data.references.size(), testing::kCorridorQueries) << dir;
+  ASSERT_EQ(data.ground_truth.size(), testing::kCorridorQueries) << dir;
   PlaceRunOptions o;
   o.scaling_sizes = {};
   // VPR-Bench's released HOG result: 53/111 queries, within +-2.
@@ -32,9 +35,10 @@ TEST(PlaceTargets, CorridorHogGistAndLocalFeatureMethods) {
 }
 
 TEST(PlaceTargets, NordlandHogSingleFrameAndSequence) {
-  const auto dir = FindDataset("nordland_64x32");
-  if (!dir) GTEST_SKIP() << DataRoot() << "/nordland_64x32 is absent (set LOWVIS_DATA)";
-  const PlaceDataset data = LoadSameNameLayout(*dir, "winter", "summer", 0);
+  LOWVIS_DATASET_OR_SKIP(dir, "nordland_64x32");
+  const PlaceDataset data = LoadSameNameLayout(dir, "winter", "summer", 0);
+  ASSERT_EQ(data.queries.size(), testing::kNordlandPlaces) << dir;
+  ASSERT_EQ(data.references.size(), testing::kNordlandPlaces) << dir;
   PlaceRunOptions o;
   o.scaling_sizes = {};
   const PlaceRun hog = RunPlaceMethod("hog-128x64", data, o);

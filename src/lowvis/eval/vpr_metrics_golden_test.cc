@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "lowvis/eval/data.h"
+#include "lowvis/eval/data_testing.h"
 #include "lowvis/eval/vpr_metrics.h"
 
 namespace lowvis {
@@ -25,9 +25,8 @@ std::vector<std::string> SplitRow(const std::string& line) {
 }
 
 TEST(PlaceMetricsGolden, ReproduceVprBenchExpectedMetrics) {
-  const auto dir = FindDataset("vprbench_scores");
-  if (!dir) GTEST_SKIP() << "dataset missing: " << DataRoot() << "/vprbench_scores (set LOWVIS_DATA)";
-  const std::string table = *dir + "/expected_metrics.md";
+  LOWVIS_DATASET_OR_SKIP(dir, "vprbench_scores");
+  const std::string table = dir + "/expected_metrics.md";
   std::ifstream in(table);
   ASSERT_TRUE(in) << table;
   std::string line;
@@ -35,8 +34,8 @@ TEST(PlaceMetricsGolden, ReproduceVprBenchExpectedMetrics) {
   while (std::getline(in, line)) {
     const std::vector<std::string> c = SplitRow(line);
     if (c.size() < 14 || c[1] == "dataset" || c[1].rfind("---", 0) == 0) continue;
-    const std::string scores = *dir + "/" + c[1] + "_" + c[2] + "_scores.csv";
-    const std::string truth = *dir + "/" + c[1] + "_groundtruth.csv";
+    const std::string scores = dir + "/" + c[1] + "_" + c[2] + "_scores.csv";
+    const std::string truth = dir + "/" + c[1] + "_groundtruth.csv";
     ASSERT_TRUE(fs::exists(scores)) << scores;
     const SimilarityMatrix S = ReadSimilarityCsv(scores);
     const PlaceGroundTruth gt = ReadPlaceGroundTruthCsv(truth);

@@ -1,7 +1,10 @@
 // Test-only images for the features tests: a photograph of opencv-doc when
-// installed, else a rendered texture. No data set needed.
+// installed, else a rendered texture (a note says so; with
+// LOWVIS_REQUIRE_DATA=1 the missing photograph fails the test, as
+// scripts/setup.sh installs opencv-doc). No data set needed.
 #pragma once
 
+#include <iostream>
 #include <string>
 
 #include <opencv2/core.hpp>
@@ -9,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "lowvis/core/rng.h"
+#include "lowvis/eval/data_testing.h"
 
 namespace lowvis::testing {
 
@@ -34,8 +38,21 @@ inline cv::Mat RenderTexture(cv::Size size, uint64_t seed) {
 // graf1.png of opencv-doc at half size (400 x 320), or RenderTexture(400 x 320).
 inline cv::Mat TexturedImage() {
   const std::string path = "/usr/share/doc/opencv-doc/examples/data/graf1.png";
-  cv::Mat img = cv::imread(path, cv::IMREAD_GRAYSCALE);
-  if (img.empty()) return RenderTexture(cv::Size(400, 320), 7);
+  cv::Mat img = PathExists(path) ? cv::imread(path, cv::IMREAD_GRAYSCALE) : cv::Mat();
+  if (img.empty()) {
+    if (DataRequired()) {
+      ADD_FAILURE() << "LOWVIS_REQUIRE_DATA=1 and opencv-doc file missing: " << path
+                    << " (apt install opencv-doc)";
+    } else {
+      static const bool noted = [&] {
+        std::cout << "[ note ] " << path
+                  << " not found (apt install opencv-doc): a rendered texture stands in\n";
+        return true;
+      }();
+      (void)noted;
+    }
+    return RenderTexture(cv::Size(400, 320), 7);
+  }
   cv::resize(img, img, cv::Size(400, 320), 0, 0, cv::INTER_AREA);
   return img;
 }

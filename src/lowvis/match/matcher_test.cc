@@ -1,8 +1,9 @@
 // Tests of the brute-force matchers against the naive reference, for every
-// kernel this CPU has and several thread counts, and of the filters and
-// input checks. No timing is asserted.
+// kernel this CPU has (those it lacks are reported: Kernels()) and several
+// thread counts, and of the filters and input checks. No timing is asserted.
 #include "lowvis/match/matcher.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <functional>
@@ -72,7 +73,39 @@ cv::Mat FlipBits(const cv::Mat& base, int flips, uint64_t seed) {
   return ::testing::AssertionSuccess();
 }
 
-std::vector<HammingKernel> Kernels() { return AvailableHammingKernels(); }
+// The SIMD kernels this CPU cannot run, e.g. "avx512": these tests do not
+// exercise them here (a CPU that has them does).
+std::string UnavailableKernelNames() {
+  const std::vector<HammingKernel> have = AvailableHammingKernels();
+  std::string missing;
+  for (const HammingKernel k :
+       {HammingKernel::kScalar, HammingKernel::kPopcnt, HammingKernel::kAvx2, HammingKernel::kAvx512}) {
+    if (std::find(have.begin(), have.end(), k) != have.end()) continue;
+    missing += std::string(missing.empty() ? "" : " ") + HammingKernelName(k);
+  }
+  return missing;
+}
+
+// Every kernel this CPU runs, each test compares them all with the naive
+// reference. Records which were tested and which this CPU could not run (test
+// properties "kernels_tested", "kernels_not_run" of the XML report) and says
+// so on stdout once per process.
+std::vector<HammingKernel> Kernels() {
+  const std::vector<HammingKernel> k = AvailableHammingKernels();
+  std::string tested;
+  for (const HammingKernel x : k) tested += std::string(tested.empty() ? "" : " ") + HammingKernelName(x);
+  const std::string missing = UnavailableKernelNames();
+  ::testing::Test::RecordProperty("kernels_tested", tested);
+  ::testing::Test::RecordProperty("kernels_not_run", missing.empty() ? "none" : missing);
+  static const bool reported = [&] {
+    std::cout << "[ info ] Hamming kernels tested: " << tested
+              << "; not run (this CPU lacks them, cpu: " << CpuFeaturesString()
+              << "): " << (missing.empty() ? "none" : missing) << "\n";
+    return true;
+  }();
+  (void)reported;
+  return k;
+}
 
 TEST(CpuFeatures, DetectionIsConsistent) {
   const CpuFeatures& f = GetCpuFeatures();
@@ -86,6 +119,13 @@ TEST(CpuFeatures, DetectionIsConsistent) {
   std::cout << "[ info ] cpu: " << CpuFeaturesString() << "; kernels:";
   for (const HammingKernel x : k) std::cout << " " << HammingKernelName(x);
   std::cout << "; default " << HammingKernelName(DefaultHammingKernel()) << "\n";
+  // A kernel this CPU lacks is refused, never run.
+  const cv::Mat d = RandomBinary(4, 32, 1);
+  Knn out;
+  for (const HammingKernel x : {HammingKernel::kPopcnt, HammingKernel::kAvx2, HammingKernel::kAvx512}) {
+    if (std::find(k.begin(), k.end(), x) != k.end()) continue;
+    EXPECT_THROW(KnnMatchHamming(d, d, 1, 1, x, &out), std::invalid_argument) << HammingKernelName(x);
+  }
 }
 
 TEST(HammingKernel, NamesRoundTrip) {

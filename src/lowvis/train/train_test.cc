@@ -7,7 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "lowvis/eval/data.h"
+#include "lowvis/eval/data_testing.h"
 #include "lowvis/train/patch_eval.h"
 #include "lowvis/train/patch_mining.h"
 #include "lowvis/train/trainers.h"
@@ -15,15 +15,13 @@
 namespace lowvis {
 namespace {
 
-// A few YorkUrban images: the first four for training, the next two held out.
-bool Images(std::vector<std::string>* train, std::vector<std::string>* held_out) {
-  const auto dir = FindDataset("yorkurban");
-  if (!dir) return false;
-  const std::vector<std::string> all = ListImages({*dir});
-  if (all.size() < 6) return false;
+// A few YorkUrban images of the whole set (dir): the first four for training,
+// the next two held out.
+void Images(const std::string& dir, std::vector<std::string>* train, std::vector<std::string>* held_out) {
+  const std::vector<std::string> all = ListImages({dir});
+  ASSERT_EQ(all.size(), testing::kYorkUrbanImages) << dir;
   train->assign(all.begin(), all.begin() + 4);
   held_out->assign(all.begin() + 4, all.begin() + 6);
-  return true;
 }
 
 const std::vector<BoxFeature> kGoldenBad = {{14, 19, 15, 20, 3, -2.15f},
@@ -55,8 +53,9 @@ TrainingOptions SmallTraining(int threads) {
 }
 
 TEST(Training, MiningIsDeterministicAndHasPositives) {
+  LOWVIS_DATASET_OR_SKIP(york, "yorkurban");
   std::vector<std::string> train, held;
-  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  ASSERT_NO_FATAL_FAILURE(Images(york, &train, &held));
   const PatchSet a = MinePatches(train, 3, SmallMining(1));
   const PatchSet b = MinePatches(train, 3, SmallMining(2));
   ASSERT_GT(a.size(), 500);
@@ -70,8 +69,9 @@ TEST(Training, MiningIsDeterministicAndHasPositives) {
 // the same point: each view keypoint within tolerance for a narrow setting is
 // within it for a wider one, so a wider setting finds more positives.
 TEST(Training, MiningTolerancesGovernThePositives) {
+  LOWVIS_DATASET_OR_SKIP(york, "yorkurban");
   std::vector<std::string> train, held;
-  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  ASSERT_NO_FATAL_FAILURE(Images(york, &train, &held));
   auto view_patches = [&](double angle, double log_scale) {
     MiningOptions m = SmallMining(2);
     m.max_tilt = 1.5;
@@ -124,8 +124,9 @@ TEST(Training, MiningSkipsAViewWithoutMatches) {
 }
 
 TEST(Training, BadIsDeterministicLowersItsLossAndSeparatesHeldOut) {
+  LOWVIS_DATASET_OR_SKIP(york, "yorkurban");
   std::vector<std::string> train, held;
-  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  ASSERT_NO_FATAL_FAILURE(Images(york, &train, &held));
   const PatchSet tr = MinePatches(train, 3, SmallMining(2));
   const PatchSet va = MinePatches(held, 4, SmallMining(2));
   TrainingLog log1, log2;
@@ -171,8 +172,9 @@ TEST(Training, SameImageNegativesSetTheShareOfEachPool) {
   }
   // The share reaches BAD's pools: only negatives from other images give
   // another selection than the golden one (share 0.5) of the test above.
+  LOWVIS_DATASET_OR_SKIP(york, "yorkurban");
   std::vector<std::string> train, held;
-  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  ASSERT_NO_FATAL_FAILURE(Images(york, &train, &held));
   const PatchSet tr = MinePatches(train, 3, SmallMining(2));
   TrainingLog log;
   o.same_image_negatives = 0;
@@ -183,8 +185,9 @@ TEST(Training, SameImageNegativesSetTheShareOfEachPool) {
 }
 
 TEST(Training, BeblidIsDeterministicAndItsLossDecreases) {
+  LOWVIS_DATASET_OR_SKIP(york, "yorkurban");
   std::vector<std::string> train, held;
-  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  ASSERT_NO_FATAL_FAILURE(Images(york, &train, &held));
   const PatchSet tr = MinePatches(train, 3, SmallMining(2));
   const PatchSet va = MinePatches(held, 4, SmallMining(2));
   TrainingLog log1, log2;
@@ -198,8 +201,9 @@ TEST(Training, BeblidIsDeterministicAndItsLossDecreases) {
 }
 
 TEST(Training, BeblidWithHardNegativesIsDeterministicAndSeparatesHeldOut) {
+  LOWVIS_DATASET_OR_SKIP(york, "yorkurban");
   std::vector<std::string> train, held;
-  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  ASSERT_NO_FATAL_FAILURE(Images(york, &train, &held));
   MiningOptions m = SmallMining(2);
   m.max_tilt = 1.5;  // tilted warps
   const PatchSet tr = MinePatches(train, 3, m);
@@ -221,8 +225,9 @@ TEST(Training, BeblidWithHardNegativesIsDeterministicAndSeparatesHeldOut) {
 }
 
 TEST(Training, BeblidYoudenSelectionIgnoresTheClassShareOfTheWeight) {
+  LOWVIS_DATASET_OR_SKIP(york, "yorkurban");
   std::vector<std::string> train, held;
-  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  ASSERT_NO_FATAL_FAILURE(Images(york, &train, &held));
   const PatchSet tr = MinePatches(train, 3, SmallMining(2));
   const PatchSet va = MinePatches(held, 4, SmallMining(2));
   // Youden's index normalises each class's weights, and the AdaBoost updates
@@ -249,8 +254,9 @@ TEST(Training, BeblidYoudenSelectionIgnoresTheClassShareOfTheWeight) {
 // --threshold-steps: BEBLID's weak-learner thresholds lie on the grid of
 // 1/steps gray levels (half-way between response levels), 1 by default.
 TEST(Training, BeblidThresholdsLieOnTheChosenGrid) {
+  LOWVIS_DATASET_OR_SKIP(york, "yorkurban");
   std::vector<std::string> train, held;
-  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  ASSERT_NO_FATAL_FAILURE(Images(york, &train, &held));
   const PatchSet tr = MinePatches(train, 3, SmallMining(2));
   auto off_grid = [](const BoxTable& t, int steps) {  // thresholds not at (k + 0.5) / steps
     int n = 0;
@@ -275,8 +281,9 @@ TEST(Training, BeblidThresholdsLieOnTheChosenGrid) {
 }
 
 TEST(Training, HashSiftLossDecreasesAndSeparatesHeldOut) {
+  LOWVIS_DATASET_OR_SKIP(york, "yorkurban");
   std::vector<std::string> train, held;
-  if (!Images(&train, &held)) GTEST_SKIP() << "yorkurban not found (set LOWVIS_DATA)";
+  ASSERT_NO_FATAL_FAILURE(Images(york, &train, &held));
   const PatchSet tr = MinePatches(train, 3, SmallMining(2));
   const PatchSet va = MinePatches(held, 4, SmallMining(2));
   TrainingLog log;

@@ -1,5 +1,6 @@
-// YorkUrban accuracy of the full pipeline (ELSED -> FSG -> VP). Skipped when
-// the dataset is absent. The bounds sit a little below the measured values
+// YorkUrban accuracy of the full pipeline (ELSED -> FSG -> VP) on all 51
+// images. Skipped when the dataset is absent (failed with
+// LOWVIS_REQUIRE_DATA=1). The bounds sit a little below the measured values
 // (docs: `lowvis eval vp`) so that a regression fails, not a re-seed.
 #include <algorithm>
 #include <vector>
@@ -8,7 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "lowvis/core/image.h"
-#include "lowvis/eval/data.h"
+#include "lowvis/eval/data_testing.h"
 #include "lowvis/eval/vp_metrics.h"
 #include "lowvis/eval/yorkurban.h"
 #include "lowvis/lines/elsed.h"
@@ -19,9 +20,9 @@ namespace lowvis {
 namespace {
 
 TEST(VpYorkUrban, HorizonAucAndVpErrorOfElsedFsg) {
-  const auto dir = FindDataset("yorkurban");
-  if (!dir) GTEST_SKIP() << DataRoot() << "/yorkurban is absent (set LOWVIS_DATA)";
-  const YorkUrbanDataset ds = LoadYorkUrban(*dir);
+  LOWVIS_DATASET_OR_SKIP(dir, "yorkurban");
+  const YorkUrbanDataset ds = LoadYorkUrban(dir);
+  ASSERT_EQ(ds.images.size(), testing::kYorkUrbanImages) << dir;
   const PinholeCamera cam{ds.camera.fx, ds.camera.fy, ds.camera.cx, ds.camera.cy};
   auto elsed = CreateElsed();
   FsgGrouper grouper;
