@@ -1570,3 +1570,140 @@ TEST(CliPlace, EvalBowAndRepositoryRowsOnCorridor) {
   const CliResult unknown = RunCli({"place", "eval", "--dataset", corridor, "--descriptors", "bow-sift"}, dir);
   EXPECT_NE(unknown.exit_code, 0);
 }
+
+// --- RGB-D SLAM: make-rgbd, slam run / eval / compare ----------------------
+
+// A one-second rendered sequence (10 frames) along a hand-made path (a slow
+// 6 cm sideways move at 1.4 m height, looking level along +y with a gentle
+// yaw), textured with the opencv-doc photographs.
+std::string MakeTinyRgbd(const TempDir& dir, const std::string& name) {
+  const std::string seq = dir / name;
+  const std::string path = dir / (name + "_path.txt");
+  if (!fs::exists(path)) {
+    std::ofstream f(path);
+    f << "# timestamp tx ty tz qx qy qz qw\n";
+    for (int i = 0; i <= 20; ++i) {
+      const double t = 0.05 * i;
+      // Camera z (optical axis) along world +y, x along world +x, y down (world -z):
+      // the rotation about x by -90 degrees, then a yaw of up to 3 degrees about world z.
+      const double yaw = 3.0 * t * M_PI / 180.0;
+      const double cx = std::cos(-M_PI / 4), sx = std::sin(-M_PI / 4);  // half angles of -90 deg
+      const double cz = std::cos(yaw / 2), sz = std::sin(yaw / 2);
+      // q = qz(yaw) * qx(-90 deg), xyzw
+      const double qw = cz * cx, qx = cz * sx, qy = sz * sx, qz = sz * cx;
+      char line[256];
+      std::snprintf(line, sizeof line, "%.4f %.4f 0 1.4 %.6f %.6f %.6f %.6f\n", 100 + t, 0.06 * t, qx, qy, qz, qw);
+      f << line;
+    }
+  }
+  const CliResult r = RunCli({"make-rgbd", "--out", seq, "--trajectory", path, "--seconds", "1", "--rate", "10",
+                              "--textures", kSamples, "--seed", "3"},
+                             dir);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  return seq;
+}
+
+TEST(CliSlam, MakeRgbdThenRunAndEvalWriteWhatTheReadmeSays) {
+  LOWVIS_PATH_OR_SKIP(kSamples, "opencv-doc folder", "apt install opencv-doc");
+  TempDir dir;
+  const std::string seq = MakeTinyRgbd(dir, "seq");
+  ASSERT_TRUE(fs::exists(fs::path(seq) / "rgb.txt"));
+  ASSERT_TRUE(fs::exists(fs::path(seq) / "camera.txt"));
+  // An existing sequence is not replaced without --force.
+  CliResult r = RunCli({"make-rgbd", "--out", seq, "--loop-room", "--seconds", "1"}, dir);
+  ExpectFailureNaming(r, seq);
+  EXPECT_TRUE(fs::exists(fs::path(seq) / "rgb.txt"));
+
+  const std::string traj = dir / "traj.txt", json = dir / "run.json";
+  r = RunCli({"slam", "run", seq, "--out", traj, "--keyframes-out", dir / "kf.txt", "--json", json,
+              "--plot", dir / "plot", "--quiet"},
+             dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(ReadFile(json));
+  for (const char* key : {"frames", "processed", "dropped", "front_end_ms", "back_end_ms", "nodes", "links",
+                          "loop_closures", "links_removed", "tracking_losses"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_EQ(j["frames"], 10);
+  EXPECT_EQ(j["processed"], 10);
+  for (const char* key : {"median", "mean", "p95"}) EXPECT_TRUE(j["front_end_ms"].contains(key)) << key;
+  EXPECT_EQ(Lines(ReadFile(traj)).size(), 10u);
+  EXPECT_TRUE(fs::exists(dir / "plot/trajectory.png"));
+  // The run's own ATE against the rendered ground truth: millimetres.
+  EXPECT_LT(j["accuracy"]["ate"]["rmse"].get<double>(), 0.01);
+
+  r = RunCli({"slam", "eval", traj, (fs::path(seq) / "groundtruth.txt").string(), "--json", "-"}, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json e = nlohmann::json::parse(r.out);
+  EXPECT_EQ(e["pairs"], 10);
+  EXPECT_NEAR(e["ate"]["rmse"].get<double>(), j["accuracy"]["ate"]["rmse"].get<double>(), 1e-9);
+  for (const char* key : {"delta_s", "trans_rmse", "rot_rmse_deg"}) EXPECT_TRUE(e["rpe"].contains(key)) << key;
+
+  // Nothing is overwritten without --force.
+  const std::string before = ReadFile(traj);
+  r = RunCli({"slam", "run", seq, "--out", traj, "--quiet"}, dir);
+  ExpectFailureNaming(r, traj);
+  EXPECT_EQ(ReadFile(traj), before);
+  // An unknown option is a usage error.
+  r = RunCli({"slam", "run", seq, "--set", "no_such_option=1", "--quiet"}, dir);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_TRUE(Contains(r.err, "no_such_option")) << r.err;
+}
+
+TEST(CliSlam, MissingFramesAndEmptyDepthAreReportedNotCrashes) {
+  LOWVIS_PATH_OR_SKIP(kSamples, "opencv-doc folder", "apt install opencv-doc");
+  TempDir dir;
+  const std::string seq = MakeTinyRgbd(dir, "seq");
+  // A listed frame that is missing: an error naming the file.
+  const std::string missing = dir / "missing";
+  fs::copy(seq, missing, fs::copy_options::recursive);
+  std::vector<fs::path> pngs;
+  for (const auto& e : fs::directory_iterator(fs::path(missing) / "rgb")) pngs.push_back(e.path());
+  std::sort(pngs.begin(), pngs.end());
+  fs::remove(pngs[4]);
+  CliResult r = RunCli({"slam", "run", missing, "--quiet"}, dir);
+  ExpectFailureNaming(r, pngs[4].filename().string());
+  // All depth zero: the run finishes, every frame lost with its reason, no pose.
+  const std::string nodepth = dir / "nodepth";
+  fs::copy(seq, nodepth, fs::copy_options::recursive);
+  for (const auto& e : fs::directory_iterator(fs::path(nodepth) / "depth")) {
+    cv::imwrite(e.path().string(), cv::Mat(480, 640, CV_16UC1, cv::Scalar(0)));
+  }
+  r = RunCli({"slam", "run", nodepth, "--json", "-", "--quiet"}, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["nodes"], 0);
+  EXPECT_EQ(j["per_frame"][3]["status"], "lost");
+  EXPECT_TRUE(Contains(j["per_frame"][3]["reason"].get<std::string>(), "not initialised"));
+  // An 8-bit depth image: an error naming it.
+  const std::string eight = dir / "eightbit";
+  fs::copy(seq, eight, fs::copy_options::recursive);
+  std::vector<fs::path> depths;
+  for (const auto& e : fs::directory_iterator(fs::path(eight) / "depth")) depths.push_back(e.path());
+  std::sort(depths.begin(), depths.end());
+  cv::imwrite(depths[0].string(), cv::Mat(480, 640, CV_8UC1, cv::Scalar(9)));
+  r = RunCli({"slam", "run", eight, "--quiet"}, dir);
+  ExpectFailureNaming(r, depths[0].filename().string());
+}
+
+TEST(CliSlam, CompareGivesARowPerDescriptorAndSpeed) {
+  LOWVIS_PATH_OR_SKIP(kSamples, "opencv-doc folder", "apt install opencv-doc");
+  TempDir dir;
+  const std::string seq = MakeTinyRgbd(dir, "seq");
+  const CliResult r = RunCli({"slam", "compare", seq, "--descriptors", "orb,bad-256", "--speeds", "0,50", "--json",
+                              dir / "cmp.json", "--plot", dir / "plots"},
+                             dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(ReadFile(dir / "cmp.json"));
+  ASSERT_EQ(j["rows"].size(), 4u);
+  for (const auto& row : j["rows"]) {
+    if (row["speed"] == 0) {
+      EXPECT_EQ(row["processed_share"], 1.0);
+    } else {
+      EXPECT_LT(row["processed_share"].get<double>(), 1.0);  // 500 frames/s: frames are dropped
+    }
+  }
+  EXPECT_TRUE(fs::exists(dir / "plots/ate_vs_speed.png"));
+  const CliResult bad = RunCli({"slam", "compare", seq, "--descriptors", "orb,nope"}, dir);
+  EXPECT_EQ(bad.exit_code, 2) << bad.err;
+}
