@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "lowvis/geometry/camera.h"
 #include "lowvis/geometry/rigid_transform.h"
 #include "lowvis/slam/rgbd_frame.h"
 
@@ -19,6 +20,10 @@ struct LinkEstimatorOptions {
   float ratio = 0.9f;         // Lowe ratio of the matches, in (0, 1]
   RigidRansacOptions ransac;  // its min_inliers (20) decides whether a link exists
   int threads = 1;            // matcher threads (0 = all)
+  // Refine the SVD fit on the inliers' reprojection and depth in `to`
+  // (RefinePoseRgbd; needs the camera).
+  bool refine = true;
+  double refine_sigma_px = 1.0;
   void Validate() const;
 };
 
@@ -32,8 +37,10 @@ struct LinkEstimate {
   double rmse_m = 0;
 };
 
-// Estimates the link from `from` to `to`; `norm` is the descriptors' norm.
+// Estimates the link from `from` to `to`; `norm` is the descriptors' norm;
+// `camera` (may be null: no refinement) the frames' camera.
 LinkEstimate EstimateLink(const FrameFeatures& from, const FrameFeatures& to, int norm,
-                          const LinkEstimatorOptions& options = {});
+                          const LinkEstimatorOptions& options = {},
+                          const PinholeCamera* camera = nullptr);
 
 }  // namespace lowvis::slam

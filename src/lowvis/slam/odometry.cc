@@ -4,11 +4,9 @@
 #include <cmath>
 #include <limits>
 
-#include <ceres/ceres.h>
-#include <ceres/rotation.h>
-
 #include "lowvis/core/error.h"
 #include "lowvis/match/matcher.h"
+#include "lowvis/slam/pose_refinement.h"
 
 namespace lowvis::slam {
 
@@ -38,96 +36,6 @@ const char* TrackingStatusName(TrackingStatus status) {
       return "lost";
   }
   return "?";
-}
-
-namespace {
-
-// Reprojection residual of a world point in normalised coordinates, scaled
-// to units of sigma. Pose: angle-axis (3) then translation (3), cam_from_world.
-struct ReprojectionResidual {
-  ReprojectionResidual(const Eigen::Vector3d& x, const cv::Point2d& n, double scale)
-      : x_(x), n_(n), scale_(scale) {}
-  template <typename T>
-  bool operator()(const T* pose, T* residual) const {
-    const T x[3] = {T(x_.x()), T(x_.y()), T(x_.z())};
-    T p[3];
-    ceres::AngleAxisRotatePoint(pose, x, p);
-    for (int i = 0; i < 3; ++i) p[i] += pose[3 + i];
-    if (p[2] <= T(1e-6)) {
-      residual[0] = residual[1] = T(0);
-      return true;
-    }
-    residual[0] = (p[0] / p[2] - T(n_.x)) * T(scale_);
-    residual[1] = (p[1] / p[2] - T(n_.y)) * T(scale_);
-    return true;
-  }
-  Eigen::Vector3d x_;
-  cv::Point2d n_;
-  double scale_;
-};
-
-// Depth residual: the point's depth in the camera against the measured one, in sigmas.
-struct DepthResidual {
-  DepthResidual(const Eigen::Vector3d& x, double z, double sigma) : x_(x), z_(z), sigma_(sigma) {}
-  template <typename T>
-  bool operator()(const T* pose, T* residual) const {
-    const T x[3] = {T(x_.x()), T(x_.y()), T(x_.z())};
-    T p[3];
-    ceres::AngleAxisRotatePoint(pose, x, p);
-    residual[0] = (p[2] + pose[5] - T(z_)) / T(sigma_);
-    return true;
-  }
-  Eigen::Vector3d x_;
-  double z_, sigma_;
-};
-
-double KinectDepthSigma(double z) { return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4); }
-
-}  // namespace
-
-void Odometry::RefineWithDepth(const FrameFeatures& frame, const std::vector<Eigen::Vector3d>& world,
-                               const std::vector<int>& keypoints,
-                               Eigen::Isometry3d* cam_from_world) const {
-  if (world.size() < 6) return;
-  std::vector<cv::Point2f> pixels;
-  pixels.reserve(keypoints.size());
-  for (int k : keypoints) pixels.push_back(frame.keypoints[static_cast<size_t>(k)].pt);
-  const std::vector<cv::Point2d> n = camera_.Normalize(pixels);
-  const Eigen::AngleAxisd aa(cam_from_world->linear());
-  double pose[6];
-  const Eigen::Vector3d r = aa.angle() * aa.axis();
-  for (int i = 0; i < 3; ++i) {
-    pose[i] = r[i];
-    pose[3 + i] = cam_from_world->translation()[i];
-  }
-  ceres::Problem::Options po;
-  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  ceres::Problem problem(po);
-  ceres::HuberLoss huber(2.0);
-  const double scale = 0.5 * (camera_.fx + camera_.fy) / options_.refine_sigma_px;
-  for (size_t i = 0; i < world.size(); ++i) {
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReprojectionResidual, 2, 6>(
-                                 new ReprojectionResidual(world[i], n[i], scale)),
-                             &huber, pose);
-    const auto k = static_cast<size_t>(keypoints[i]);
-    if (frame.HasDepth(k)) {
-      const double z = frame.points_in_cam[k].z();
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<DepthResidual, 1, 6>(
-                                   new DepthResidual(world[i], z, KinectDepthSigma(z))),
-                               &huber, pose);
-    }
-  }
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_QR;
-  so.max_num_iterations = 10;
-  so.num_threads = 1;
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
-  const Eigen::Vector3d rv(pose[0], pose[1], pose[2]);
-  Eigen::Isometry3d refined = Eigen::Isometry3d::Identity();
-  if (rv.norm() > 0) refined.linear() = Eigen::AngleAxisd(rv.norm(), rv.normalized()).toRotationMatrix();
-  refined.translation() = Eigen::Vector3d(pose[3], pose[4], pose[5]);
-  if (refined.matrix().allFinite()) *cam_from_world = refined;
 }
 
 Odometry::Odometry(OdometryOptions options, PinholeCamera camera, int descriptor_norm)
@@ -211,7 +119,14 @@ PnpResult Odometry::EstimateAgainstWindow(const FrameFeatures& frame, std::vecto
       world.push_back(object[static_cast<size_t>(k)]);
       keypoints.push_back(keypoint_of[static_cast<size_t>(k)]);
     }
-    RefineWithDepth(frame, world, keypoints, &r.cam_from_world);
+    std::vector<cv::Point2f> pixels_in;
+    std::vector<double> depths;
+    for (int k : keypoints) {
+      const auto i = static_cast<size_t>(k);
+      pixels_in.push_back(frame.keypoints[i].pt);
+      depths.push_back(frame.HasDepth(i) ? frame.points_in_cam[i].z() : 0.0);
+    }
+    RefinePoseRgbd(world, pixels_in, depths, camera_, options_.refine_sigma_px, &r.cam_from_world);
   }
   // Inliers as keypoint indices.
   for (int& k : r.inliers) k = keypoint_of[static_cast<size_t>(k)];

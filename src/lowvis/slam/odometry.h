@@ -46,12 +46,8 @@ struct OdometryOptions {
   float ratio = 0.9f;            // Lowe ratio of the matches, in (0, 1]
   double duplicate_radius_m = 0.03;  // second neighbours this close to the first are the same point
   PnpRansacOptions pnp;          // EPnP RANSAC (its min_inliers: tracking succeeds)
-  // After RANSAC the pose is refined (Ceres, Huber loss) on the inliers'
-  // reprojection errors and, for inliers whose keypoint has depth, their
-  // depth errors, weighted by the Kinect's depth noise sigma(z) = 0.0012 +
-  // 0.0019 (z - 0.4)^2 m (Khoshelham & Elberink 2012): the depth separates a
-  // small rotation from a translation, which the reprojection of points at
-  // similar depths alone confuses.
+  // After RANSAC the pose is refined on the inliers' reprojection and depth
+  // errors (RefinePoseRgbd, pose_refinement.h).
   bool refine_with_depth = true;
   double refine_sigma_px = 1.0;  // pixel noise of the reprojection residuals (> 0)
   int relocalisation_keyframes = 40;  // keyframes tried when lost (most recent first)
@@ -117,9 +113,6 @@ class Odometry {
   // keypoint i (-1: none) when it returns.
   PnpResult EstimateAgainstWindow(const FrameFeatures& frame, std::vector<int>* match,
                                   int* matches) const;
-  // The joint reprojection + depth refinement of `pose` (cam_from_world).
-  void RefineWithDepth(const FrameFeatures& frame, const std::vector<Eigen::Vector3d>& world,
-                       const std::vector<int>& keypoints, Eigen::Isometry3d* cam_from_world) const;
   // Adds a tracked frame to the window (points refreshed or created).
   void UpdateWindow(const FrameFeatures& frame, const Eigen::Isometry3d& world_from_cam,
                     const std::vector<int>& match, const std::vector<int>& inliers);

@@ -97,6 +97,8 @@ const std::map<std::string, Field>& Fields() {
     LOWVIS_FIELD(m, "fallback_sigma_m", double, fallback_sigma_m);
     LOWVIS_FIELD(m, "fallback_sigma_deg", double, fallback_sigma_deg);
     LOWVIS_FIELD(m, "max_lost_frames", int, max_lost_frames);
+    LOWVIS_FIELD(m, "links.refine", bool, links.refine);
+    LOWVIS_FIELD(m, "nearest_node", bool, nearest_node);
     LOWVIS_FIELD(m, "odometry.refine_with_depth", bool, odometry.refine_with_depth);
     LOWVIS_FIELD(m, "odometry.refine_sigma_px", double, odometry.refine_sigma_px);
     LOWVIS_FIELD(m, "compensate_depth_delay", bool, compensate_depth_delay);

@@ -285,7 +285,7 @@ void SlamSystem::RunBackEnd(const NodeMessage& node) {
     if (node.restart) {
       link.information = DiagonalInformation(1.0, 45.0);
     } else {
-      const LinkEstimate svd = EstimateLink(*prev.features, fk, norm_, options_.links);
+      const LinkEstimate svd = EstimateLink(*prev.features, fk, norm_, options_.links, &camera_);
       link.information = svd.ok ? svd.information
                                 : DiagonalInformation(options_.fallback_sigma_m,
                                                       options_.fallback_sigma_deg);
@@ -296,7 +296,7 @@ void SlamSystem::RunBackEnd(const NodeMessage& node) {
   // SVD links to the nodes before the predecessor.
   for (int w = 2; w <= options_.window_links + 1 && static_cast<int>(k) - w >= 0; ++w) {
     const auto j = static_cast<uint32_t>(static_cast<int>(k) - w);
-    const LinkEstimate e = EstimateLink(*nodes_[j].features, fk, norm_, options_.links);
+    const LinkEstimate e = EstimateLink(*nodes_[j].features, fk, norm_, options_.links, &camera_);
     linked.insert(j);
     if (!e.ok) continue;
     PoseGraphLink link;
@@ -331,7 +331,7 @@ void SlamSystem::RunBackEnd(const NodeMessage& node) {
     }
   }
   for (uint32_t j : tries) {
-    const LinkEstimate e = EstimateLink(*nodes_[j].features, fk, norm_, options_.links);
+    const LinkEstimate e = EstimateLink(*nodes_[j].features, fk, norm_, options_.links, &camera_);
     if (!e.ok) continue;
     PoseGraphLink link;
     link.from = j;
@@ -377,8 +377,20 @@ SlamResult SlamSystem::Finish() {
                    [](const SlamFrame& a, const SlamFrame& b) { return a.timestamp < b.timestamp; });
   for (const SlamFrame& f : result.frames) {
     if (!f.processed || f.node < 0) continue;
-    result.trajectory.push_back(
-        {f.timestamp, graph_.Pose(static_cast<uint32_t>(f.node)) * f.node_from_cam});
+    // Its node: the one it was tracked from, or the next one when that is
+    // nearer in time and the odometry ran on without a restart between them
+    // (the relative pose then carries less odometry drift).
+    auto node = static_cast<uint32_t>(f.node);
+    Eigen::Isometry3d node_from_cam = f.node_from_cam;
+    if (options_.nearest_node && node + 1 < nodes_.size() && !nodes_[node + 1].restart) {
+      const NodeMessage& next = nodes_[node + 1];
+      const double t_this = nodes_[node].features->timestamp;
+      if (next.features->timestamp - f.timestamp < f.timestamp - t_this) {
+        node = node + 1;
+        node_from_cam = next.vo_world_from_node.inverse() * f.odometry_pose;
+      }
+    }
+    result.trajectory.push_back({f.timestamp, graph_.Pose(node) * node_from_cam});
     result.odometry.push_back({f.timestamp, f.odometry_pose});
   }
   for (const NodeMessage& n : nodes_) {

@@ -16,7 +16,8 @@
 // The front end never reads the back end's poses, so both threads compute
 // the same result whatever their timing: unthrottled input (Process) gives
 // the same trajectory on every run. Every frame's pose is its node's
-// optimised pose composed with its odometry pose relative to that node.
+// optimised pose composed with its odometry pose relative to that node (the
+// node nearest in time, see SlamOptions::nearest_node).
 //
 // Thread contract: Process / TrySubmit / Finish from one caller thread.
 #pragma once
@@ -74,6 +75,10 @@ struct SlamOptions {
   // velocity (see ExtractFrameFeatures) when the frame gives a depth time.
   bool compensate_depth_delay = true;
   int max_lost_frames = 15;  // consecutive lost frames before tracking restarts (>= 1)
+  // The result's frame poses use the node nearest in time (the next node
+  // when it is nearer than the one the frame was tracked from); false: the
+  // node it was tracked from, as the online estimate.
+  bool nearest_node = true;
   bool threaded = true;      // false: front and back end run inside Process (tests, profiling)
   void Validate() const;
 };
