@@ -53,8 +53,8 @@ TEST(SlamOnRealFrames, OdometryOnNineFr1DeskFramesWithinTwoCentimetresAndTwoDegr
     worst_t = std::max(worst_t, e.translation().norm());
     worst_r = std::max(worst_r, RotationAngleDeg(e));
   }
-  // The bound is 2 cm / 2 deg; measured 5.7 mm / 0.39 deg.
-  EXPECT_LE(worst_t, 0.009);
+  // The bound is 2 cm / 2 deg; measured 4.3 mm / 0.44 deg.
+  EXPECT_LE(worst_t, 0.007);
   EXPECT_LE(worst_r, 0.7);
   std::printf("fr1/desk 9 frames: worst frame-pair error %.4f m, %.3f deg\n", worst_t, worst_r);
 }
@@ -76,7 +76,7 @@ TEST(SlamOnRealFrames, Fr1RpyFirst200FramesEveryFrameHasAPose) {
   EXPECT_EQ(ate.pairs, 200u);
   std::printf("fr1/rpy part 1, ORB: ATE %.4f m, %d nodes, %d links, %d losses\n", ate.rmse,
               r.summary.nodes, r.summary.links, r.summary.tracking_losses);
-  EXPECT_LT(ate.rmse, 0.028);  // measured 0.0255 (the target, 0.020, is not met yet)
+  EXPECT_LT(ate.rmse, 0.025);  // measured 0.0225 (the target, 0.020, is not met yet)
 }
 
 }  // namespace

@@ -73,7 +73,10 @@ struct SlamOptions {
   double fallback_sigma_deg = 1.0;
   // Compensate the delay between depth and image with the odometry's
   // velocity (see ExtractFrameFeatures) when the frame gives a depth time.
-  bool compensate_depth_delay = true;
+  // Off by default: on the 9 fr1/desk frames it raises the frame-to-frame
+  // error (3.3 -> 3.7 mm RPE); on fr1/rpy it halves the front end's own drift
+  // but worsens the SLAM result (BENCHMARKS.md).
+  bool compensate_depth_delay = false;
   int max_lost_frames = 15;  // consecutive lost frames before tracking restarts (>= 1)
   // The result's frame poses use the node nearest in time (the next node
   // when it is nearer than the one the frame was tracked from); false: the
