@@ -17,6 +17,7 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 option(LOWVIS_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(LOWVIS_BUILD_BENCHMARKS "Build the Google Benchmark executables" ON)
 option(LOWVIS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(LOWVIS_TSAN "Build with ThreadSanitizer (scripts/tsan.sh)" OFF)
 option(LOWVIS_WERROR "Treat warnings in lowvis targets as errors" OFF)
 
 find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d objdetect)
@@ -29,6 +30,13 @@ find_package(Threads REQUIRED)
 if(LOWVIS_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(LOWVIS_TSAN)
+  if(LOWVIS_SANITIZE)
+    message(FATAL_ERROR "LOWVIS_TSAN and LOWVIS_SANITIZE are mutually exclusive (TSan cannot be combined with ASan)")
+  endif()
+  add_compile_options(-fsanitize=thread -g -O1)
+  add_link_options(-fsanitize=thread)
 endif()
 
 include(cmake/lowvis.cmake)
@@ -59,6 +67,14 @@ add_subdirectory(src/lowvis/place)
 add_subdirectory(src/lowvis/slam)
 add_subdirectory(src/lowvis/baselines)
 add_subdirectory(src/lowvis/eval)
+if(LOWVIS_TSAN AND EXISTS ${PROJECT_SOURCE_DIR}/src/lowvis/eval/rgbd_synthetic.cc)
+  # The RGB-D renderer only makes test input (lowvis_slam_runs_test renders a
+  # 242-frame loop first); TSan at -O1 makes that ~10 min. Its parallel loops
+  # are cv::parallel_for_, which the TSan run keeps on one thread (scripts/tsan.sh),
+  # so instrumenting it checks nothing: it is built uninstrumented at -O2.
+  set_source_files_properties(src/lowvis/eval/rgbd_synthetic.cc TARGET_DIRECTORY lowvis_eval
+    PROPERTIES COMPILE_OPTIONS "-fno-sanitize=thread;-O2")
+endif()
 add_subdirectory(apps/lowvis)
 if(LOWVIS_BUILD_BENCHMARKS)
   add_subdirectory(bench)

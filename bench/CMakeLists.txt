@@ -20,7 +20,8 @@ if(TARGET lowvis_place)
 endif()
 
 if(TARGET lowvis_slam)
+  # lowvis_eval: the TUM reader for the front-end benchmarks; lowvis_learned: bad-256.
   lowvis_add_benchmark(lowvis_slam_benchmark
     SOURCES slam_benchmark.cc
-    DEPS lowvis_slam)
+    DEPS lowvis_slam lowvis_eval lowvis_learned)
 endif()
