@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <sstream>
 
 #include "cli_common.h"
 #include "commands.h"
@@ -30,8 +31,13 @@ int RunMakeRgbd(const MakeRgbdArgs& args) {
   if (args.trajectory.empty() == !args.loop_room) {
     throw UsageError("expected exactly one of --trajectory FILE and --loop-room");
   }
-  if (!(args.seconds >= 0)) throw UsageError("--seconds: expected >= 0, got " + std::to_string(args.seconds));
-  if (!(args.rate > 0)) throw UsageError("--rate: expected > 0, got " + std::to_string(args.rate));
+  auto text = [](double v) {
+    std::ostringstream os;
+    os << v;
+    return os.str();
+  };
+  if (!(args.seconds >= 0)) throw UsageError("--seconds: expected >= 0, got " + text(args.seconds));
+  if (!(args.rate > 0)) throw UsageError("--rate: expected > 0, got " + text(args.rate));
   RgbdSequenceOptions options;
   options.loop_room = args.loop_room;
   if (!args.loop_room) {

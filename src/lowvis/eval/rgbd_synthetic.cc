@@ -282,9 +282,14 @@ double FineToCoarse(const cv::Mat& gray) {
   return s1[0] / std::max(s2[0], 1e-6);
 }
 
+// Narrowest accepted window of a photograph, in its own pixels: resized to
+// kTexW, it is enlarged at most 4/3 times.
+constexpr double kMinCropWidth = 440;
+
 // The 4:3 window of `image` (full size, or 85 % or 70 % of it, at 5 x 5
-// positions) with the largest share of textured blocks, resized to
-// kTexW x kTexH; *textured gets that share.
+// positions, at least kMinCropWidth wide) with the largest share of textured
+// blocks, resized to kTexW x kTexH; *textured gets that share. Empty if the
+// image is too small.
 cv::Mat MostTexturedCrop(const cv::Mat& image, double* textured) {
   const double scale = 640.0 / image.cols;
   cv::Mat small, gray;
@@ -304,6 +309,7 @@ cv::Mat MostTexturedCrop(const cv::Mat& image, double* textured) {
   for (const double f : {1.0, 0.85, 0.7}) {
     const int w = std::max(4, static_cast<int>(full_w * f)), h = std::max(3, static_cast<int>(full_h * f));
     if (w > blocks.cols || h > blocks.rows) continue;
+    if (w * 16 / scale < kMinCropWidth) continue;  // would be enlarged too much
     for (int iy = 0; iy < 5; ++iy) {
       for (int ix = 0; ix < 5; ++ix) {
         const int x = (blocks.cols - w) * ix / 4, y = (blocks.rows - h) * iy / 4;
@@ -318,6 +324,7 @@ cv::Mat MostTexturedCrop(const cv::Mat& image, double* textured) {
     }
   }
   *textured = std::max(best, 0.0);
+  if (best < 0) return cv::Mat();
   // Back to the original image's pixels.
   const double to_orig = 16.0 / scale;
   cv::Rect roi(static_cast<int>(best_rect.x * to_orig),
@@ -625,6 +632,14 @@ void RgbdSequenceOptions::Validate() const {
       std::isfinite(seconds) && seconds >= 0 && seconds <= 36000, "seconds", "in [0, 36000]", seconds);
   LOWVIS_CHECK_ARG(
       std::isfinite(rate_hz) && rate_hz >= 0.1 && rate_hz <= 1000, "rate_hz", "in [0.1, 1000]", rate_hz);
+  if (loop_room && seconds > 0) {
+    const double speed = RoomLoop(loop, 1.0).perimeter() / seconds;
+    LOWVIS_CHECK_ARG(speed <= 2.0,
+                     "seconds",
+                     "a lap of at most 2 m/s (at least " +
+                         std::to_string(RoomLoop(loop, 1.0).perimeter() / 2.0) + " s for this loop)",
+                     seconds);
+  }
   LOWVIS_CHECK_ARG(std::isfinite(rgb_noise_sigma) && rgb_noise_sigma >= 0 && rgb_noise_sigma <= 50,
                    "rgb_noise_sigma",
                    "in [0, 50]",
@@ -676,16 +691,18 @@ std::vector<cv::Mat> LoadTexturePhotos(const std::vector<std::string>& paths) {
         errors[k] = "cannot read image";
         continue;
       }
-      if (std::min(image.cols, image.rows) < 240) continue;
+      if (std::min(image.cols * 3, image.rows * 4) < kMinCropWidth * 3) continue;  // no 480x360 window
       cv::Mat whole;
       cv::cvtColor(CropResize43(image), whole, cv::COLOR_BGR2GRAY);
       thumbs[k] = Thumbnail(whole);
       double textured = 0;
       resized[k] = MostTexturedCrop(image, &textured);
+      if (resized[k].empty()) continue;
       cv::Mat gray;
       cv::cvtColor(resized[k], gray, cv::COLOR_BGR2GRAY);
       const double mean = cv::mean(gray)[0];
-      keep[k] = textured >= 0.8 && FineToCoarse(gray) <= 1.1 && mean >= 40 && mean <= 225 ? 1 : 0;
+      const double fine = FineToCoarse(gray);
+      keep[k] = textured >= 0.8 && fine >= 0.3 && fine <= 1.1 && mean >= 40 && mean <= 225 ? 1 : 0;
       grey[k] = IsGrey(resized[k]) ? 1 : 0;
     }
   });
@@ -879,7 +896,8 @@ struct RgbdScene::Impl {
 RgbdScene::RgbdScene(const SceneLayout& layout,
                      const std::vector<cv::Mat>& textures,
                      uint64_t seed,
-                     const SceneTextureOptions& options)
+                     const SceneTextureOptions& options,
+                     const std::vector<Eigen::Vector3d>& viewpoints)
     : impl_(std::make_unique<Impl>()) {
   layout.Validate();
   options.Validate();
@@ -981,14 +999,21 @@ RgbdScene::RgbdScene(const SceneLayout& layout,
   // Panels, in order of how much a face is seen: floor and walls, box
   // faces, the ceiling; faces that cannot be seen (box bottoms, backs against
   // a wall) take no photograph of their own.
+  // A box face is hidden if it lies on a wall or the floor, or if no
+  // viewpoint is in front of its plane.
   auto priority = [&](size_t i) {
     if (i < 6) return i == 5 ? 2 : 0;
     const Surface& sf = s.surfaces[i];
     const SceneBox& e = extents[i];
-    if (sf.axis == 2 && sf.normal_sign < 0) return 3;
     const double plane = sf.normal_sign > 0 ? e.max[sf.axis] : e.min[sf.axis];
     const double wall = sf.normal_sign > 0 ? room.max[sf.axis] : room.min[sf.axis];
-    return std::abs(plane - wall) < 0.01 ? 3 : 1;
+    if (std::abs(plane - wall) < 0.01) return 3;
+    if (sf.axis == 2 && sf.normal_sign < 0) return 3;
+    if (viewpoints.empty()) return 1;
+    for (const Eigen::Vector3d& c : viewpoints) {
+      if (sf.normal_sign * (c[sf.axis] - plane) > 0) return 1;
+    }
+    return 3;
   };
   std::vector<size_t> order(s.surfaces.size());
   std::iota(order.begin(), order.end(), 0);
@@ -2052,9 +2077,14 @@ RgbdSequenceSummary WriteSyntheticRgbdSequence(const std::string& dir,
                                                const RgbdSequenceOptions& options,
                                                bool force) {
   options.Validate();
-  LOWVIS_CHECK_ARG(!dir.empty(), "dir", "a folder path", "\"\"");
+  // The folder by its own name ("seq/" -> "seq"); ".", ".." and "/" are refused.
+  fs::path target = fs::path(dir).lexically_normal();
+  if (target.filename().empty() && target.has_parent_path()) target = target.parent_path();
+  const std::string name = target.filename().string();
+  LOWVIS_CHECK_ARG(
+      !name.empty() && name != "." && name != "..", "dir", "a folder path ending in a name", "'" + dir + "'");
   const Timer total_timer;
-  CheckOutputDir(dir, force);
+  CheckOutputDir(target.string(), force);
 
   // Frame stamps (whole microseconds) and poses.
   std::function<Eigen::Isometry3d(double)> pose_at;
@@ -2112,14 +2142,15 @@ RgbdSequenceSummary WriteSyntheticRgbdSequence(const std::string& dir,
   if (photos.empty()) throw IoError(sources.front(), "no usable texture photographs found");
   const double margin = options.loop_room ? options.loop.wall_margin_m : options.room_margin_m;
   const SceneLayout layout = MakeRoomAroundTrajectory(poses, options.seed, margin);
-  const RgbdScene scene(layout, photos, options.seed, options.texture);
+  std::vector<Eigen::Vector3d> viewpoints;
+  for (const StampedPose& p : poses) viewpoints.push_back(p.world_from_cam.translation());
+  const RgbdScene scene(layout, photos, options.seed, options.texture, viewpoints);
   const PinholeCamera camera = SyntheticFr1Camera(options.fr1_distortion);
   RgbdRenderOptions render = options.render;
   if (options.motion_blur) render.motion_blur_samples = std::max(render.motion_blur_samples, 5);
   const RgbdRenderer renderer(scene, camera, render);
 
   // Folder under a temporary name.
-  const fs::path target(dir);
   const fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
   std::error_code ec;
   fs::create_directories(parent, ec);
@@ -2254,7 +2285,7 @@ RgbdSequenceSummary WriteSyntheticRgbdSequence(const std::string& dir,
                   camera.distortion[4]);
     WriteTextFile(tmp / "camera.txt", cam);
     if (fs::exists(target, ec)) {
-      CheckOutputDir(dir, force);  // still replaceable
+      CheckOutputDir(target.string(), force);  // still replaceable
       fs::remove_all(target, ec);
       if (ec) throw IoError(dir, "cannot remove the old folder: " + ec.message());
     }

@@ -43,8 +43,8 @@ struct SceneLayout {
 
 // How photographs are laid on surfaces.
 struct SceneTextureOptions {
-  double min_texel_m = 0.0025;       // size of one texture pixel on a box face, drawn per face
-  double max_texel_m = 0.0035;       // in [min_texel_m, max_texel_m] (seen at 0.8-2 m)
+  double min_texel_m = 0.002;        // size of one texture pixel on a box face, drawn per face
+  double max_texel_m = 0.003;        // in [min_texel_m, max_texel_m] (seen at 0.8-2 m)
   double room_min_texel_m = 0.0032;  // the same for floor, walls and ceiling
   double room_max_texel_m = 0.004;   // (seen at 1.5-4 m); twice that on the ceiling
   double ambient = 0.7;              // shading: ambient + diffuse * cos / (1 + (r / 4 m)^2)
@@ -54,16 +54,17 @@ struct SceneTextureOptions {
 };
 
 // Photographs for textures, 640x480 BGR. Lists the image files of `paths`
-// (files, or directories searched recursively, sorted) and keeps those at
-// least 240 px on each side, of mean grey level 40..225, not noise-like (fine
-// detail / coarse detail <= 1.1) and not a near-duplicate of one kept before
-// (thumbnail correlation > 0.85), one per scene (names that differ only in a
-// one- or two-digit or single-capital suffix, as aloeL/aloeR, graf1/graf3,
-// left01/left02, are views of one scene: the first usable one); each is cut
-// to its most textured 4:3 window (100, 85 or 70 % of the image), which must
-// have >= 80 % of its 16x16 blocks textured (grey-level deviation >= 6).
-// Grey-only images are dropped when 16 or more colour ones remain. IoError
-// for a missing path or an unreadable image file.
+// (files, or directories searched recursively, sorted) and cuts each to its
+// most textured 4:3 window (100, 85 or 70 % of the image, at least 480 px
+// wide, so enlarged at most 4/3 times). A photograph is kept if that window
+// has >= 80 % of its 16x16 blocks textured (grey-level deviation >= 6), a mean
+// grey level of 40..225, and is sharp but not noise-like (fine detail / coarse
+// detail in [0.3, 1.1]); one per scene (names that differ only in a one- or
+// two-digit or single-capital suffix, as aloeL/aloeR, graf1/graf3,
+// left01/left02, are views of one scene: the first usable one is kept) and no
+// near-duplicates (thumbnail correlation > 0.85). Grey-only images are dropped
+// when 16 or more colour ones remain. IoError for a missing path or an
+// unreadable image file.
 std::vector<cv::Mat> LoadTexturePhotos(const std::vector<std::string>& paths);
 
 // The default texture sources: DataRoot()/yorkurban and
@@ -76,11 +77,14 @@ class RgbdScene {
  public:
   // `textures`: CV_8UC3 images (at least one), e.g. from LoadTexturePhotos.
   // Texture panels, their placement, texel sizes and tints are drawn from
-  // `seed`. Throws std::invalid_argument for a bad layout, options or textures.
+  // `seed`. Box faces that no point of `viewpoints` (if given) is in front of
+  // take no photograph of their own, so more are left for the rest. Throws
+  // std::invalid_argument for a bad layout, options or textures.
   RgbdScene(const SceneLayout& layout,
             const std::vector<cv::Mat>& textures,
             uint64_t seed,
-            const SceneTextureOptions& options = {});
+            const SceneTextureOptions& options = {},
+            const std::vector<Eigen::Vector3d>& viewpoints = {});
   ~RgbdScene();
   RgbdScene(const RgbdScene&) = delete;
   RgbdScene& operator=(const RgbdScene&) = delete;
@@ -255,12 +259,11 @@ struct RgbdSequenceSummary {
 // depth/<stamp>.png (16-bit, 5000 = 1 m, 0 = none), rgb.txt, depth.txt (3 '#'
 // header lines each; depth stamps 2-8 ms after the colour ones, each image
 // rendered at the pose of its own stamp), groundtruth.txt (the exact pose of
-// every image, colour and depth stamps together, sorted) and camera.txt (fx fy cx cy k1 k2 p1 p2 k3 of the rendering camera:
-// fr1 intrinsics, zero distortion unless fr1_distortion). The folder is built
-// under a temporary name beside `dir` and renamed at the end. An existing
-// `dir` is an IoError unless `force`, and even then only an empty folder or a
-// TUM sequence folder (with rgb.txt or depth.txt) is replaced. Byte-identical
-// output for the same options.
+// every image, colour and depth stamps together, sorted) and camera.txt (fx fy cx cy k1 k2 p1 p2 k3 of the
+// rendering camera: fr1 intrinsics, zero distortion unless fr1_distortion). The folder is built under a
+// temporary name beside `dir` and renamed at the end. An existing `dir` is an IoError unless `force`, and
+// even then only an empty folder or a TUM sequence folder (with rgb.txt or depth.txt) is replaced.
+// Byte-identical output for the same options.
 RgbdSequenceSummary WriteSyntheticRgbdSequence(const std::string& dir,
                                                const RgbdSequenceOptions& options,
                                                bool force);

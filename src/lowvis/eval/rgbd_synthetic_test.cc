@@ -483,15 +483,15 @@ TEST_F(SyntheticSequence, DepthAgreesWithTheGroundTruthMotion) {
   const RgbdImages a = LoadTumFrame(seq.frames.front());
   const RgbdImages b = LoadTumFrame(seq.frames.back());
   // The depth images' poses: the ground truth at the depth stamps.
-  auto pose_at = [&](double t) {
+  auto pose_at = [&](double t) -> Eigen::Isometry3d {
     for (const StampedPose& p : seq.groundtruth) {
       if (std::abs(p.timestamp - t) < 1e-6) return p.world_from_cam;
     }
     ADD_FAILURE() << "no ground truth at " << t;
-    return Eigen::Isometry3d::Identity().eval();
+    return Eigen::Isometry3d::Identity();
   };
-  const Eigen::Isometry3d b_from_a = pose_at(seq.frames.back().depth_timestamp).inverse() *
-                                     pose_at(seq.frames.front().depth_timestamp);
+  const Eigen::Isometry3d b_from_a =
+      pose_at(seq.frames.back().depth_timestamp).inverse() * pose_at(seq.frames.front().depth_timestamp);
   ASSERT_GT(b_from_a.translation().norm(), 0.1);
   std::vector<double> errors;
   for (int v = 4; v < 480; v += 6) {
@@ -567,6 +567,9 @@ TEST_F(SyntheticSequence, RefusesAnExistingFolderWithoutForce) {
   EXPECT_EQ(ReadBytes(dir / "seq/rgb.txt"), before + "# marker\n");
   WriteSyntheticRgbdSequence(dir / "seq", options, true);
   EXPECT_EQ(ReadBytes(dir / "seq/rgb.txt"), before);
+  // A trailing slash names the same folder.
+  WriteSyntheticRgbdSequence(dir / "trailing/", options, false);
+  EXPECT_TRUE(fs::exists(dir / "trailing/rgb.txt"));
   // No temporary folder is left behind.
   for (const auto& e : fs::directory_iterator(dir / "")) {
     EXPECT_EQ(e.path().filename().string().find("partial"), std::string::npos) << e.path();
@@ -618,6 +621,9 @@ TEST(RgbdSequenceOptions, RejectsBadArguments) {
   TempDir dir("bad");
   std::ofstream(dir / "file") << "x";
   EXPECT_THROW(WriteSyntheticRgbdSequence(dir / "file", o, true), IoError);
+  for (const char* name : {".", "..", "/", ""}) {
+    EXPECT_THROW(WriteSyntheticRgbdSequence(name, o, true), std::invalid_argument) << name;
+  }
 }
 
 }  // namespace
