@@ -4,11 +4,10 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "cli_common.h"
 #include "commands.h"
@@ -48,8 +47,12 @@ void DrawProgress(int done, int total, int processed, const Timer& timer) {
   last = percent;
   const double s = timer.ElapsedMs() / 1000.0;
   const int filled = total > 0 ? 30 * done / total : 30;
-  std::fprintf(stderr, "\rslam [%-30s] %d/%d frames, %d processed, %5.1f fps",
-               std::string(static_cast<size_t>(filled), '#').c_str(), done, total, processed,
+  std::fprintf(stderr,
+               "\rslam [%-30s] %d/%d frames, %d processed, %5.1f fps",
+               std::string(static_cast<size_t>(filled), '#').c_str(),
+               done,
+               total,
+               processed,
                s > 0 ? processed / s : 0.0);
   if (done >= total) std::fprintf(stderr, "\n");
 }
@@ -81,8 +84,11 @@ nlohmann::json SummaryJson(const slam::SlamSummary& s) {
 nlohmann::json AccuracyJson(const SlamAccuracy& a) {
   return {{"pairs", a.ate.pairs},
           {"ate", {{"rmse", a.ate.rmse}, {"mean", a.ate.mean}, {"median", a.ate.median}}},
-          {"rpe", {{"delta_s", 1.0}, {"pairs", a.rpe.pairs}, {"trans_rmse", a.rpe.trans_rmse},
-                   {"rot_rmse_deg", a.rpe.rot_rmse_deg}}}};
+          {"rpe",
+           {{"delta_s", 1.0},
+            {"pairs", a.rpe.pairs},
+            {"trans_rmse", a.rpe.trans_rmse},
+            {"rot_rmse_deg", a.rpe.rot_rmse_deg}}}};
 }
 
 // --set KEY=VALUE ...: a bad key or value is a usage error.
@@ -152,12 +158,11 @@ int RunSlamRun(const SlamRunArgs& args) {
                                  {"front_end_ms", f.front_end_ms}});
   }
   std::ostringstream report;
-  report << "frames " << s.frames << ", processed " << s.processed << ", dropped " << s.dropped
-         << ", nodes " << s.nodes << ", links " << s.links << ", loop closures " << s.loop_closures
-         << ", links removed " << s.links_removed << ", tracking losses " << s.tracking_losses
-         << "\nfront end " << s.front_end_ms_median << " ms median (" << s.front_end_ms_p95
-         << " p95), back end " << s.back_end_ms_median << " ms median (" << s.back_end_ms_max
-         << " max)\n";
+  report << "frames " << s.frames << ", processed " << s.processed << ", dropped " << s.dropped << ", nodes "
+         << s.nodes << ", links " << s.links << ", loop closures " << s.loop_closures << ", links removed "
+         << s.links_removed << ", tracking losses " << s.tracking_losses << "\nfront end "
+         << s.front_end_ms_median << " ms median (" << s.front_end_ms_p95 << " p95), back end "
+         << s.back_end_ms_median << " ms median (" << s.back_end_ms_max << " max)\n";
   for (const slam::SlamFrame& f : run.result.frames) {
     if (f.processed && f.state.status == slam::TrackingStatus::kLost) {
       report << "  lost at " << std::fixed << f.timestamp << ": " << f.state.reason << "\n";
@@ -172,16 +177,16 @@ int RunSlamRun(const SlamRunArgs& args) {
     const AteResult vo = ComputeAte(sequence.groundtruth, run.result.odometry);
     json["accuracy"]["keyframes_ate_rmse"] = kf.rmse;
     json["accuracy"]["odometry_ate_rmse"] = vo.rmse;
-    report << "ATE rmse of the keyframes " << kf.rmse << " m, of the odometry alone " << vo.rmse
-           << " m\n";
+    report << "ATE rmse of the keyframes " << kf.rmse << " m, of the odometry alone " << vo.rmse << " m\n";
     report << "ATE rmse " << acc.ate.rmse << " m over " << acc.ate.pairs << " poses, RPE(1 s) "
            << acc.rpe.trans_rmse << " m / " << acc.rpe.rot_rmse_deg << " deg\n";
     if (!args.plot.empty()) {
       EnsureDirectory(args.plot);
-      WriteImageOutput(args.plot + "/trajectory.png",
-                       RenderTrajectoryTopView(acc.ate, "lowvis slam " + args.descriptor + ": " +
-                                                            fs::path(args.sequence).filename().string()),
-                       args.force);
+      WriteImageOutput(
+          args.plot + "/trajectory.png",
+          RenderTrajectoryTopView(
+              acc.ate, "lowvis slam " + args.descriptor + ": " + fs::path(args.sequence).filename().string()),
+          args.force);
       WriteImageOutput(args.plot + "/errors.png", RenderErrorOverTime(acc.ate, acc.rpe, ""), args.force);
     }
   }
@@ -250,23 +255,43 @@ int RunSlamCompare(const SlamCompareArgs& args) {
   const Timer timer;
   const std::vector<SlamCompareRow> rows = CompareSlamDescriptors(sequences, o);
   nlohmann::json json;
-  json["command"] = "lowvis slam compare " + [&] {
-    std::string s;
-    for (const std::string& q : args.sequences) s += q + " ";
-    return s;
-  }() + "--descriptors " + args.descriptors + " --speeds " + args.speeds + " --runs " +
+  json["command"] = "lowvis slam compare " +
+                    [&] {
+                      std::string s;
+                      for (const std::string& q : args.sequences) s += q + " ";
+                      return s;
+                    }() +
+                    "--descriptors " + args.descriptors + " --speeds " + args.speeds + " --runs " +
                     std::to_string(args.runs) + (args.real_time ? " --real-time" : "");
   json["playback"] = args.real_time ? "real time" : "simulated real time (virtual clock)";
   json["wall_s"] = timer.ElapsedMs() / 1000.0;
   json["rows"] = nlohmann::json::array();
-  std::printf("%-28s %-9s %5s %9s %9s %9s %6s %8s %6s %8s %6s\n", "sequence", "desc", "speed",
-              "ATE[m]", "RPEt[m]", "RPEr[deg]", "proc", "us/kp", "inl", "repo ms", "l/n");
+  std::printf("%-28s %-9s %5s %9s %9s %9s %6s %8s %6s %8s %6s\n",
+              "sequence",
+              "desc",
+              "speed",
+              "ATE[m]",
+              "RPEt[m]",
+              "RPEr[deg]",
+              "proc",
+              "us/kp",
+              "inl",
+              "repo ms",
+              "l/n");
   for (const SlamCompareRow& r : rows) {
     const std::string name = fs::path(r.sequence).filename().string();
-    std::printf("%-28s %-9s %5.2f %9.4f %9.4f %9.3f %6.2f %8.2f %6.2f %8.2f %6.2f\n", name.c_str(),
-                r.descriptor.c_str(), r.speed, r.ate_rmse_m, r.rpe_trans_rmse_m, r.rpe_rot_rmse_deg,
-                r.processed_share, r.summary.extract_us_per_keypoint, r.summary.vo_inlier_share,
-                r.summary.repository_ms, r.summary.links_per_node);
+    std::printf("%-28s %-9s %5.2f %9.4f %9.4f %9.3f %6.2f %8.2f %6.2f %8.2f %6.2f\n",
+                name.c_str(),
+                r.descriptor.c_str(),
+                r.speed,
+                r.ate_rmse_m,
+                r.rpe_trans_rmse_m,
+                r.rpe_rot_rmse_deg,
+                r.processed_share,
+                r.summary.extract_us_per_keypoint,
+                r.summary.vo_inlier_share,
+                r.summary.repository_ms,
+                r.summary.links_per_node);
     nlohmann::json row = {{"sequence", r.sequence},
                           {"descriptor", r.descriptor},
                           {"speed", r.speed},
@@ -330,15 +355,27 @@ std::string DemoSlam(const std::string& samples, const std::string& out, bool fo
   const SlamAccuracy acc = EvaluateSlamTrajectory(sequence.groundtruth, run.result.trajectory);
   const AteResult before = ComputeAte(sequence.groundtruth, run.result.odometry);
   WriteImageOutput((fs::path(out) / "slam_loop_trajectory.png").string(),
-                   RenderTrajectoryTopView(acc.ate, "lowvis slam orb: a rendered room loop"), force);
+                   RenderTrajectoryTopView(acc.ate, "lowvis slam orb: a rendered room loop"),
+                   force);
   const slam::SlamSummary& s = run.result.summary;
-  MarkdownTable t({"frames", "nodes", "links", "loop links", "ATE odometry (cm)", "ATE SLAM (cm)",
-                   "RPE 1 s (cm / deg)", "front end ms (median)", "back end ms (median)"});
-  t.AddRow({std::to_string(s.frames), std::to_string(s.nodes), std::to_string(s.links),
-            std::to_string(s.loop_closures), FormatDouble(100 * before.rmse, 2),
+  MarkdownTable t({"frames",
+                   "nodes",
+                   "links",
+                   "loop links",
+                   "ATE odometry (cm)",
+                   "ATE SLAM (cm)",
+                   "RPE 1 s (cm / deg)",
+                   "front end ms (median)",
+                   "back end ms (median)"});
+  t.AddRow({std::to_string(s.frames),
+            std::to_string(s.nodes),
+            std::to_string(s.links),
+            std::to_string(s.loop_closures),
+            FormatDouble(100 * before.rmse, 2),
             FormatDouble(100 * acc.ate.rmse, 2),
             FormatDouble(100 * acc.rpe.trans_rmse, 2) + " / " + FormatDouble(acc.rpe.rot_rmse_deg, 2),
-            FormatDouble(s.front_end_ms_median, 1), FormatDouble(s.back_end_ms_median, 1)});
+            FormatDouble(s.front_end_ms_median, 1),
+            FormatDouble(s.back_end_ms_median, 1)});
   return "RGB-D graph SLAM (ORB) on a rendered lap of a room (" + dir + ", rendered in " +
          FormatDouble(render_s, 1) + " s); trajectory in slam_loop_trajectory.png\n\n" + t.ToString();
 }
@@ -353,24 +390,29 @@ void AddSlamCommand(CLI::App& app, Action* action) {
   run->add_option("--descriptor", run_args->descriptor, "Descriptor name")
       ->check(CLI::IsMember(DescriptorExtractorNames()));
   run->add_option("--detector", run_args->detector, "Detector (default: the descriptor's; orb-grid for orb)");
-  run->add_option("--max-features", run_args->max_features, "Keypoints per frame")->check(CLI::PositiveNumber);
+  run->add_option("--max-features", run_args->max_features, "Keypoints per frame")
+      ->check(CLI::PositiveNumber);
   run->add_option("--camera", run_args->camera, "fr1|fr2|fr3|ros|FILE (default: from the folder name)");
-  run->add_option("--speed", run_args->speed,
+  run->add_option("--speed",
+                  run_args->speed,
                   "Play back at S x real time, dropping frames that arrive while busy (default: every frame)")
       ->check(CLI::NonNegativeNumber);
   run->add_option("--out", run_args->out, "Trajectory of every frame (TUM format)");
   run->add_option("--keyframes-out", run_args->keyframes_out, "Keyframe trajectory (TUM format)");
-  run->add_option("--odometry-out", run_args->odometry_out,
+  run->add_option("--odometry-out",
+                  run_args->odometry_out,
                   "The front end's own poses of the same frames, before any optimisation (TUM format)");
   run->add_option("--json", run_args->json, "Summary JSON (- = stdout)");
-  run->add_option("--plot", run_args->plot, "Folder for trajectory.png and errors.png (needs groundtruth.txt)");
+  run->add_option(
+      "--plot", run_args->plot, "Folder for trajectory.png and errors.png (needs groundtruth.txt)");
   run->add_option("--set", run_args->set, "KEY=VALUE: any SLAM option (see --json's \"options\")");
   run->add_flag("--quiet", run_args->quiet, "No progress bar");
   AddForceFlag(run, &run_args->force);
   run->callback([run_args, action] { *action = [run_args] { return RunSlamRun(*run_args); }; });
 
   auto cmp = std::make_shared<SlamCompareArgs>();
-  CLI::App* compare = slam->add_subcommand("compare", "Hartmann et al.'s descriptor comparison (Table I, Fig. 3)");
+  CLI::App* compare =
+      slam->add_subcommand("compare", "Hartmann et al.'s descriptor comparison (Table I, Fig. 3)");
   compare->add_option("sequences", cmp->sequences, "Sequence folders with groundtruth.txt")->required();
   compare->add_option("--descriptors", cmp->descriptors, "Comma-separated descriptor names");
   compare->add_option("--speeds", cmp->speeds, "Comma-separated playback speeds (0 = every frame)");

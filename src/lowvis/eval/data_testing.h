@@ -6,14 +6,14 @@
 // it loaded, so a dataset with files missing fails instead of evaluating fewer.
 #pragma once
 
+#include <gtest/gtest.h>
+
 #include <cstddef>
 #include <cstdlib>
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <system_error>
-
-#include <gtest/gtest.h>
 
 #include "lowvis/eval/data.h"
 

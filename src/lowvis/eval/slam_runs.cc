@@ -106,13 +106,13 @@ class Prefetcher {
 
 }  // namespace
 
-SlamRun RunSlam(const RgbdSequence& sequence, const slam::SlamOptions& options,
+SlamRun RunSlam(const RgbdSequence& sequence,
+                const slam::SlamOptions& options,
                 const SlamRunOptions& run_options) {
   run_options.Validate();
   slam::SlamSystem system(options, sequence.camera);
   const int total = run_options.max_frames > 0
-                        ? std::min<int>(run_options.max_frames,
-                                        static_cast<int>(sequence.frames.size()))
+                        ? std::min<int>(run_options.max_frames, static_cast<int>(sequence.frames.size()))
                         : static_cast<int>(sequence.frames.size());
   SlamRun run;
   const Timer wall;
@@ -141,8 +141,8 @@ SlamRun RunSlam(const RgbdSequence& sequence, const slam::SlamOptions& options,
       }
     } else {
       slam::RgbdFrame frame = prefetch.Take(i);  // loaded ahead by the prefetch thread
-      std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(
-                                                std::chrono::duration<double>(arrival)));
+      std::this_thread::sleep_until(
+          start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(arrival)));
       if (system.TrySubmit(std::move(frame))) ++processed;
     }
     if (run_options.progress) run_options.progress(i + 1, total, processed);
@@ -184,8 +184,11 @@ std::vector<SlamCompareRow> CompareSlamDescriptors(const std::vector<RgbdSequenc
           const SlamRun run = RunSlam(sequence, so, ro);
           const SlamAccuracy acc = EvaluateSlamTrajectory(sequence.groundtruth, run.result.trajectory);
           const slam::SlamSummary& s = run.result.summary;
-          runs.push_back({acc.ate.rmse, acc.rpe.trans_rmse, acc.rpe.rot_rmse_deg,
-                          s.frames > 0 ? static_cast<double>(s.processed) / s.frames : 0, s});
+          runs.push_back({acc.ate.rmse,
+                          acc.rpe.trans_rmse,
+                          acc.rpe.rot_rmse_deg,
+                          s.frames > 0 ? static_cast<double>(s.processed) / s.frames : 0,
+                          s});
         }
         std::sort(runs.begin(), runs.end(), [](const One& a, const One& b) {
           // NaN (no pose compared) sorts last.
@@ -206,8 +209,8 @@ std::vector<SlamCompareRow> CompareSlamDescriptors(const std::vector<RgbdSequenc
         row.summary = m.summary;
         rows.push_back(row);
         if (options.log) {
-          options.log(sequence.dir + " " + descriptor + " speed " + std::to_string(speed) +
-                      ": ATE " + std::to_string(m.ate) + " m");
+          options.log(sequence.dir + " " + descriptor + " speed " + std::to_string(speed) + ": ATE " +
+                      std::to_string(m.ate) + " m");
         }
       }
     }

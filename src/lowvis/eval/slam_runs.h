@@ -27,9 +27,9 @@
 namespace lowvis {
 
 struct SlamRunOptions {
-  double speed = 0;         // 0: every frame; > 0: playback speed (times real time)
-  bool simulated = false;   // speed > 0: virtual clock instead of sleeping
-  int max_frames = 0;       // 0: all frames; > 0: the first max_frames
+  double speed = 0;        // 0: every frame; > 0: playback speed (times real time)
+  bool simulated = false;  // speed > 0: virtual clock instead of sleeping
+  int max_frames = 0;      // 0: all frames; > 0: the first max_frames
   // Called after each frame is handed over or dropped: (frames done, total,
   // frames processed). May be empty.
   std::function<void(int, int, int)> progress;
@@ -43,7 +43,8 @@ struct SlamRun {
 
 // Runs the SLAM on a sequence (IoError naming the file for a frame that
 // cannot be loaded).
-SlamRun RunSlam(const RgbdSequence& sequence, const slam::SlamOptions& options,
+SlamRun RunSlam(const RgbdSequence& sequence,
+                const slam::SlamOptions& options,
                 const SlamRunOptions& run_options = {});
 
 // One row of the comparison: a descriptor at a speed on a sequence (medians
@@ -64,7 +65,7 @@ struct SlamCompareOptions {
   int runs = 1;
   bool simulated = true;  // see SlamRunOptions
   int max_frames = 0;
-  slam::SlamOptions slam;  // its descriptor is replaced per row
+  slam::SlamOptions slam;                       // its descriptor is replaced per row
   std::function<void(const std::string&)> log;  // one line per finished row (may be empty)
   void Validate() const;
 };

@@ -2,12 +2,12 @@
 // poses on 9 fr1/desk frames against the motion-capture ground truth, and a
 // whole run on the first 200 frames of fr1/rpy (fast rotations, blur,
 // missing depth) evaluated with the TUM tools' ATE.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <filesystem>
-#include <vector>
 #include <string>
-
-#include <gtest/gtest.h>
+#include <vector>
 
 #include "lowvis/eval/data_testing.h"
 #include "lowvis/eval/slam_runs.h"
@@ -47,8 +47,8 @@ TEST(SlamOnRealFrames, OdometryOnNineFr1DeskFramesWithinTwoCentimetresAndTwoDegr
     const StampedPose& a = run.result.trajectory[i - 1];
     const StampedPose& b = run.result.trajectory[i];
     const Eigen::Isometry3d est = a.world_from_cam.inverse() * b.world_from_cam;
-    const Eigen::Isometry3d gt = GroundTruthAt(seq.groundtruth, a.timestamp).inverse() *
-                                 GroundTruthAt(seq.groundtruth, b.timestamp);
+    const Eigen::Isometry3d gt =
+        GroundTruthAt(seq.groundtruth, a.timestamp).inverse() * GroundTruthAt(seq.groundtruth, b.timestamp);
     const Eigen::Isometry3d e = gt.inverse() * est;
     worst_t = std::max(worst_t, e.translation().norm());
     worst_r = std::max(worst_r, RotationAngleDeg(e));
@@ -74,8 +74,11 @@ TEST(SlamOnRealFrames, Fr1RpyFirst200FramesEveryFrameHasAPose) {
   }
   const AteResult ate = ComputeAte(seq.groundtruth, r.trajectory);
   EXPECT_EQ(ate.pairs, 200u);
-  std::printf("fr1/rpy part 1, ORB: ATE %.4f m, %d nodes, %d links, %d losses\n", ate.rmse,
-              r.summary.nodes, r.summary.links, r.summary.tracking_losses);
+  std::printf("fr1/rpy part 1, ORB: ATE %.4f m, %d nodes, %d links, %d losses\n",
+              ate.rmse,
+              r.summary.nodes,
+              r.summary.links,
+              r.summary.tracking_losses);
   EXPECT_LT(ate.rmse, 0.025);  // measured 0.0225 (the target, 0.020, is not met yet)
 }
 

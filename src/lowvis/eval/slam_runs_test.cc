@@ -3,14 +3,15 @@
 // is found and closed, and closing it lowers the ATE; a run gives the same
 // trajectory twice; playback at a speed the front end cannot keep up with
 // drops frames.
+#include "lowvis/eval/slam_runs.h"
+
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <filesystem>
 #include <string>
 
-#include <gtest/gtest.h>
-
 #include "lowvis/eval/rgbd_synthetic.h"
-#include "lowvis/eval/slam_runs.h"
 #include "lowvis/eval/trajectory_metrics.h"
 #include "lowvis/eval/tum.h"
 
@@ -58,7 +59,9 @@ TEST(SlamOnSyntheticLoop, TheLoopIsClosedAndClosingItLowersTheAte) {
   const double before = ComputeAte(seq.groundtruth, r.odometry).rmse;
   const double after = ComputeAte(seq.groundtruth, r.trajectory).rmse;
   std::printf("synthetic loop: ATE %.4f m before closing (odometry), %.4f m after; %d loop links\n",
-              before, after, loop_links);
+              before,
+              after,
+              loop_links);
   // Closing the loop lowers the ATE (measured: 0.58 -> 0.34 cm; the rendered
   // loop gives the front end little drift to correct, see BENCHMARKS.md).
   EXPECT_LT(after, 0.7 * before);

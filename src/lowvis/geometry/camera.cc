@@ -1,7 +1,6 @@
 #include "lowvis/geometry/camera.h"
 
 #include <cmath>
-
 #include <opencv2/calib3d.hpp>
 
 #include "lowvis/core/error.h"
@@ -11,18 +10,20 @@ namespace lowvis {
 void PinholeCamera::Validate() const {
   LOWVIS_CHECK_ARG(std::isfinite(fx) && fx > 0, "camera.fx", "a finite value > 0", fx);
   LOWVIS_CHECK_ARG(std::isfinite(fy) && fy > 0, "camera.fy", "a finite value > 0", fy);
-  LOWVIS_CHECK_ARG(std::isfinite(cx) && std::isfinite(cy), "camera.cx/cy", "finite values",
+  LOWVIS_CHECK_ARG(std::isfinite(cx) && std::isfinite(cy),
+                   "camera.cx/cy",
+                   "finite values",
                    std::to_string(cx) + " " + std::to_string(cy));
   for (double d : distortion) {
     LOWVIS_CHECK_ARG(std::isfinite(d), "camera.distortion", "finite values", d);
   }
-  LOWVIS_CHECK_ARG(width > 0 && height > 0, "camera size", "positive width and height",
+  LOWVIS_CHECK_ARG(width > 0 && height > 0,
+                   "camera size",
+                   "positive width and height",
                    std::to_string(width) + "x" + std::to_string(height));
 }
 
-cv::Mat PinholeCamera::K() const {
-  return (cv::Mat_<double>(3, 3) << fx, 0, cx, 0, fy, cy, 0, 0, 1);
-}
+cv::Mat PinholeCamera::K() const { return (cv::Mat_<double>(3, 3) << fx, 0, cx, 0, fy, cy, 0, 0, 1); }
 
 cv::Mat PinholeCamera::DistortionCoeffs() const {
   cv::Mat d(1, 5, CV_64F);

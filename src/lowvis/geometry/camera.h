@@ -3,11 +3,10 @@
 // integer coordinates. All functions are pure and reentrant.
 #pragma once
 
-#include <array>
-#include <vector>
-
 #include <Eigen/Core>
+#include <array>
 #include <opencv2/core.hpp>
+#include <vector>
 
 namespace lowvis {
 

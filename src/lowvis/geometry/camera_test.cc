@@ -1,4 +1,5 @@
 #include "lowvis/geometry/camera.h"
+#include "lowvis/geometry/testing/fr1_camera.h"
 
 #include <cmath>
 
@@ -8,15 +9,7 @@
 namespace lowvis {
 namespace {
 
-PinholeCamera Fr1() {
-  PinholeCamera c;
-  c.fx = 517.306408;
-  c.fy = 516.469215;
-  c.cx = 318.643040;
-  c.cy = 255.313989;
-  c.distortion = {0.262383, -0.953104, -0.005358, 0.002628, 1.163314};
-  return c;
-}
+PinholeCamera Fr1() { return lowvis::testing::Fr1Camera(); }
 
 TEST(PinholeCamera, ProjectWithoutDistortionIsTheHandFormula) {
   PinholeCamera c = Fr1();

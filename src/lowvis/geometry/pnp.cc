@@ -1,7 +1,6 @@
 #include "lowvis/geometry/pnp.h"
 
 #include <cmath>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 
@@ -10,8 +9,10 @@
 namespace lowvis {
 
 void PnpRansacOptions::Validate() const {
-  LOWVIS_CHECK_ARG(reprojection_px > 0 && std::isfinite(reprojection_px), "reprojection_px",
-                   "a finite value > 0", reprojection_px);
+  LOWVIS_CHECK_ARG(reprojection_px > 0 && std::isfinite(reprojection_px),
+                   "reprojection_px",
+                   "a finite value > 0",
+                   reprojection_px);
   LOWVIS_CHECK_ARG(max_iterations >= 1, "max_iterations", ">= 1", max_iterations);
   LOWVIS_CHECK_ARG(confidence > 0 && confidence < 1, "confidence", "a value in (0, 1)", confidence);
   LOWVIS_CHECK_ARG(min_inliers >= 4, "min_inliers", ">= 4", min_inliers);
@@ -22,7 +23,8 @@ PnpResult EstimatePoseEpnpRansac(const std::vector<Eigen::Vector3d>& points_in_w
                                  const PinholeCamera& camera,
                                  const PnpRansacOptions& options) {
   options.Validate();
-  LOWVIS_CHECK_ARG(points_in_world.size() == pixels.size(), "pixels",
+  LOWVIS_CHECK_ARG(points_in_world.size() == pixels.size(),
+                   "pixels",
                    "as many pixels as points (" + std::to_string(points_in_world.size()) + ")",
                    pixels.size());
   PnpResult result;
@@ -39,9 +41,18 @@ PnpResult EstimatePoseEpnpRansac(const std::vector<Eigen::Vector3d>& points_in_w
   std::vector<int> inliers;
   bool found = false;
   try {
-    found = cv::solvePnPRansac(object, normalized, identity, cv::noArray(), rvec, tvec, false,
-                               options.max_iterations, static_cast<float>(threshold),
-                               options.confidence, inliers, cv::SOLVEPNP_EPNP);
+    found = cv::solvePnPRansac(object,
+                               normalized,
+                               identity,
+                               cv::noArray(),
+                               rvec,
+                               tvec,
+                               false,
+                               options.max_iterations,
+                               static_cast<float>(threshold),
+                               options.confidence,
+                               inliers,
+                               cv::SOLVEPNP_EPNP);
   } catch (const cv::Exception&) {
     found = false;  // degenerate configurations make EPnP throw; not an input error
   }

@@ -7,10 +7,9 @@
 // (OpenCV's RANSAC draws from a fixed seed).
 #pragma once
 
-#include <vector>
-
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "lowvis/geometry/camera.h"
 
@@ -26,9 +25,9 @@ struct PnpRansacOptions {
 };
 
 struct PnpResult {
-  bool ok = false;                                               // >= min_inliers found
+  bool ok = false;  // >= min_inliers found
   Eigen::Isometry3d cam_from_world = Eigen::Isometry3d::Identity();
-  std::vector<int> inliers;                                      // indices into the input
+  std::vector<int> inliers;  // indices into the input
   int num_inliers = 0;
   double rms_px = 0;  // RMS reprojection error of the inliers (pixels, undistorted)
 };

@@ -1,23 +1,16 @@
 #include "lowvis/geometry/pnp.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "lowvis/core/rng.h"
+#include "lowvis/geometry/testing/fr1_camera.h"
 
 namespace lowvis {
 namespace {
 
-PinholeCamera Fr1() {
-  PinholeCamera c;
-  c.fx = 517.306408;
-  c.fy = 516.469215;
-  c.cx = 318.643040;
-  c.cy = 255.313989;
-  c.distortion = {0.262383, -0.953104, -0.005358, 0.002628, 1.163314};
-  return c;
-}
+PinholeCamera Fr1() { return lowvis::testing::Fr1Camera(); }
 
 // A known pose, points in front of the camera, projected with distortion;
 // `outliers` of them moved to random pixels.
@@ -45,8 +38,8 @@ Scene MakeScene(int n, int outliers, double noise_px, uint64_t seed) {
                           static_cast<float>(px.y + rng.Normal(0, noise_px)));
   }
   for (int i = 0; i < outliers; ++i) {
-    s.pixels[static_cast<size_t>(i)] = cv::Point2f(static_cast<float>(rng.Uniform(0, 639)),
-                                                   static_cast<float>(rng.Uniform(0, 479)));
+    s.pixels[static_cast<size_t>(i)] =
+        cv::Point2f(static_cast<float>(rng.Uniform(0, 639)), static_cast<float>(rng.Uniform(0, 479)));
   }
   return s;
 }

@@ -16,6 +16,7 @@ struct KeyframePolicyOptions {
 
 // True when `world_from_cam` has moved far enough from `world_from_last_node`.
 bool NeedsKeyframe(const Eigen::Isometry3d& world_from_last_node,
-                   const Eigen::Isometry3d& world_from_cam, const KeyframePolicyOptions& options);
+                   const Eigen::Isometry3d& world_from_cam,
+                   const KeyframePolicyOptions& options);
 
 }  // namespace lowvis::slam

@@ -15,8 +15,11 @@ void LinkEstimatorOptions::Validate() const {
   LOWVIS_CHECK_ARG(refine_sigma_px > 0, "refine_sigma_px", "> 0", refine_sigma_px);
 }
 
-LinkEstimate EstimateLink(const FrameFeatures& from, const FrameFeatures& to, int norm,
-                          const LinkEstimatorOptions& options, const PinholeCamera* camera) {
+LinkEstimate EstimateLink(const FrameFeatures& from,
+                          const FrameFeatures& to,
+                          int norm,
+                          const LinkEstimatorOptions& options,
+                          const PinholeCamera* camera) {
   options.Validate();
   LinkEstimate out;
   if (from.keypoints.empty() || to.keypoints.empty()) return out;

@@ -39,7 +39,9 @@ struct LinkEstimate {
 
 // Estimates the link from `from` to `to`; `norm` is the descriptors' norm;
 // `camera` (may be null: no refinement) the frames' camera.
-LinkEstimate EstimateLink(const FrameFeatures& from, const FrameFeatures& to, int norm,
+LinkEstimate EstimateLink(const FrameFeatures& from,
+                          const FrameFeatures& to,
+                          int norm,
                           const LinkEstimatorOptions& options = {},
                           const PinholeCamera* camera = nullptr);
 

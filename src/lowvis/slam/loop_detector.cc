@@ -8,8 +8,10 @@ namespace lowvis::slam {
 
 void LoopDetectorOptions::Validate() const {
   LOWVIS_CHECK_ARG(max_candidates >= 0, "max_candidates", ">= 0", max_candidates);
-  LOWVIS_CHECK_ARG(exclude_recent_s >= 0 && std::isfinite(exclude_recent_s), "exclude_recent_s",
-                   "a finite value >= 0", exclude_recent_s);
+  LOWVIS_CHECK_ARG(exclude_recent_s >= 0 && std::isfinite(exclude_recent_s),
+                   "exclude_recent_s",
+                   "a finite value >= 0",
+                   exclude_recent_s);
 }
 
 LoopDetector::LoopDetector(LoopDetectorOptions options, bool binary)
@@ -17,10 +19,11 @@ LoopDetector::LoopDetector(LoopDetectorOptions options, bool binary)
   options_.Validate();
 }
 
-std::vector<LoopCandidate> LoopDetector::QueryAndInsert(uint32_t node, double timestamp,
+std::vector<LoopCandidate> LoopDetector::QueryAndInsert(uint32_t node,
+                                                        double timestamp,
                                                         const cv::Mat& descriptors) {
-  LOWVIS_CHECK_ARG(node == node_times_.size(), "node",
-                   "the next node id " + std::to_string(node_times_.size()), node);
+  LOWVIS_CHECK_ARG(
+      node == node_times_.size(), "node", "the next node id " + std::to_string(node_times_.size()), node);
   node_times_.push_back(timestamp);
   std::vector<LoopCandidate> out;
   if (!binary_ || descriptors.rows == 0) return out;

@@ -10,9 +10,8 @@
 #pragma once
 
 #include <cstdint>
-#include <vector>
-
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "lowvis/place/feature_repository.h"
 
@@ -39,8 +38,7 @@ class LoopDetector {
 
   // The candidates of `node` (taken at `timestamp`), best first, then adds
   // its descriptors to the repository. Node ids increase by one per call.
-  std::vector<LoopCandidate> QueryAndInsert(uint32_t node, double timestamp,
-                                            const cv::Mat& descriptors);
+  std::vector<LoopCandidate> QueryAndInsert(uint32_t node, double timestamp, const cv::Mat& descriptors);
   bool Enabled() const { return binary_; }
   size_t RepositorySize() const { return repository_.size(); }
 

@@ -11,18 +11,18 @@
 namespace lowvis::slam {
 
 void OdometryOptions::Validate() const {
-  LOWVIS_CHECK_ARG(window_s > 0 && std::isfinite(window_s), "window_s", "a finite value > 0",
-                   window_s);
+  LOWVIS_CHECK_ARG(window_s > 0 && std::isfinite(window_s), "window_s", "a finite value > 0", window_s);
   LOWVIS_CHECK_ARG(min_window_frames >= 1, "min_window_frames", ">= 1", min_window_frames);
-  LOWVIS_CHECK_ARG(max_window_frames >= min_window_frames, "max_window_frames",
+  LOWVIS_CHECK_ARG(max_window_frames >= min_window_frames,
+                   "max_window_frames",
                    ">= min_window_frames (" + std::to_string(min_window_frames) + ")",
                    max_window_frames);
   LOWVIS_CHECK_ARG(ratio > 0 && ratio <= 1, "ratio", "a value in (0, 1]", ratio);
   LOWVIS_CHECK_ARG(duplicate_radius_m >= 0, "duplicate_radius_m", ">= 0", duplicate_radius_m);
   pnp.Validate();
   LOWVIS_CHECK_ARG(refine_sigma_px > 0, "refine_sigma_px", "> 0", refine_sigma_px);
-  LOWVIS_CHECK_ARG(relocalisation_keyframes >= 0, "relocalisation_keyframes", ">= 0",
-                   relocalisation_keyframes);
+  LOWVIS_CHECK_ARG(
+      relocalisation_keyframes >= 0, "relocalisation_keyframes", ">= 0", relocalisation_keyframes);
   LOWVIS_CHECK_ARG(threads >= 0, "threads", ">= 0", threads);
 }
 
@@ -42,8 +42,10 @@ Odometry::Odometry(OdometryOptions options, PinholeCamera camera, int descriptor
     : options_(options), camera_(camera), norm_(descriptor_norm) {
   options_.Validate();
   camera_.Validate();
-  LOWVIS_CHECK_ARG(norm_ == cv::NORM_HAMMING || norm_ == cv::NORM_L2, "descriptor_norm",
-                   "cv::NORM_HAMMING or cv::NORM_L2", norm_);
+  LOWVIS_CHECK_ARG(norm_ == cv::NORM_HAMMING || norm_ == cv::NORM_L2,
+                   "descriptor_norm",
+                   "cv::NORM_HAMMING or cv::NORM_L2",
+                   norm_);
 }
 
 Odometry::Reference Odometry::MakeReference(const std::shared_ptr<const FrameFeatures>& frame,
@@ -55,8 +57,7 @@ Odometry::Reference Odometry::MakeReference(const std::shared_ptr<const FrameFea
   for (size_t i = 0; i < frame->keypoints.size(); ++i) {
     if (frame->HasDepth(i)) rows.push_back(static_cast<int>(i));
   }
-  ref.descriptors.create(static_cast<int>(rows.size()), frame->descriptors.cols,
-                         frame->descriptors.type());
+  ref.descriptors.create(static_cast<int>(rows.size()), frame->descriptors.cols, frame->descriptors.type());
   ref.points_world.reserve(rows.size());
   for (size_t k = 0; k < rows.size(); ++k) {
     frame->descriptors.row(rows[k]).copyTo(ref.descriptors.row(static_cast<int>(k)));
@@ -65,8 +66,7 @@ Odometry::Reference Odometry::MakeReference(const std::shared_ptr<const FrameFea
   return ref;
 }
 
-PnpResult Odometry::EstimateAgainst(const FrameFeatures& frame, const Reference& ref,
-                                    int* matches) const {
+PnpResult Odometry::EstimateAgainst(const FrameFeatures& frame, const Reference& ref, int* matches) const {
   *matches = 0;
   if (ref.descriptors.rows == 0 || frame.keypoints.empty()) return {};
   MatchOptions mo;
@@ -83,7 +83,8 @@ PnpResult Odometry::EstimateAgainst(const FrameFeatures& frame, const Reference&
   return EstimatePoseEpnpRansac(object, pixels, camera_, options_.pnp);
 }
 
-PnpResult Odometry::EstimateAgainstWindow(const FrameFeatures& frame, std::vector<int>* match,
+PnpResult Odometry::EstimateAgainstWindow(const FrameFeatures& frame,
+                                          std::vector<int>* match,
                                           int* matches) const {
   const size_t n = frame.keypoints.size();
   match->assign(n, -1);
@@ -133,8 +134,10 @@ PnpResult Odometry::EstimateAgainstWindow(const FrameFeatures& frame, std::vecto
   return r;
 }
 
-void Odometry::UpdateWindow(const FrameFeatures& frame, const Eigen::Isometry3d& world_from_cam,
-                            const std::vector<int>& match, const std::vector<int>& inliers) {
+void Odometry::UpdateWindow(const FrameFeatures& frame,
+                            const Eigen::Isometry3d& world_from_cam,
+                            const std::vector<int>& match,
+                            const std::vector<int>& inliers) {
   const double t = frame.timestamp;
   window_times_.push_back(t);
   // The window: the last window_s seconds, at least min_window_frames, at most max_window_frames.
@@ -213,8 +216,7 @@ OdometryResult Odometry::Track(const std::shared_ptr<const FrameFeatures>& frame
   if (!initialised_) {
     if (frame->num_with_depth < options_.pnp.min_inliers) {
       result.state.reason = "not initialised: " + std::to_string(frame->num_with_depth) +
-                            " keypoints with depth (need " +
-                            std::to_string(options_.pnp.min_inliers) + ")";
+                            " keypoints with depth (need " + std::to_string(options_.pnp.min_inliers) + ")";
       return result;
     }
     initialised_ = true;
@@ -246,8 +248,7 @@ OdometryResult Odometry::Track(const std::shared_ptr<const FrameFeatures>& frame
     // Relocalisation against the keyframes, most recent first; the most inliers win.
     PnpResult best;
     int best_matches = 0;
-    const int tries =
-        std::min(options_.relocalisation_keyframes, static_cast<int>(keyframes_.size()));
+    const int tries = std::min(options_.relocalisation_keyframes, static_cast<int>(keyframes_.size()));
     for (int k = 0; k < tries; ++k) {
       const Reference& kf = keyframes_[keyframes_.size() - 1 - static_cast<size_t>(k)];
       int m = 0;
@@ -267,8 +268,7 @@ OdometryResult Odometry::Track(const std::shared_ptr<const FrameFeatures>& frame
       match.clear();
       pnp.inliers.clear();
     } else if (tries > 0) {
-      result.state.reason +=
-          "; relocalisation against " + std::to_string(tries) + " keyframes failed";
+      result.state.reason += "; relocalisation against " + std::to_string(tries) + " keyframes failed";
     }
   }
   if (!pnp.ok) return result;  // lost: the last pose stands

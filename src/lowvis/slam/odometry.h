@@ -26,12 +26,11 @@
 // Thread contract: not reentrant; one thread drives an Odometry.
 #pragma once
 
+#include <Eigen/Geometry>
 #include <deque>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "lowvis/geometry/camera.h"
 #include "lowvis/geometry/pnp.h"
@@ -40,18 +39,18 @@
 namespace lowvis::slam {
 
 struct OdometryOptions {
-  double window_s = 0.5;         // frames of the last window_s seconds are matched (> 0)
-  int min_window_frames = 5;     // ... and at least this many of the latest frames (>= 1)
-  int max_window_frames = 30;    // ... and at most this many (>= min_window_frames)
-  float ratio = 0.9f;            // Lowe ratio of the matches, in (0, 1]
+  double window_s = 0.5;             // frames of the last window_s seconds are matched (> 0)
+  int min_window_frames = 5;         // ... and at least this many of the latest frames (>= 1)
+  int max_window_frames = 30;        // ... and at most this many (>= min_window_frames)
+  float ratio = 0.9f;                // Lowe ratio of the matches, in (0, 1]
   double duplicate_radius_m = 0.03;  // second neighbours this close to the first are the same point
-  PnpRansacOptions pnp;          // EPnP RANSAC (its min_inliers: tracking succeeds)
+  PnpRansacOptions pnp;              // EPnP RANSAC (its min_inliers: tracking succeeds)
   // After RANSAC the pose is refined on the inliers' reprojection and depth
   // errors (RefinePoseRgbd, pose_refinement.h).
   bool refine_with_depth = true;
-  double refine_sigma_px = 1.0;  // pixel noise of the reprojection residuals (> 0)
+  double refine_sigma_px = 1.0;       // pixel noise of the reprojection residuals (> 0)
   int relocalisation_keyframes = 40;  // keyframes tried when lost (most recent first)
-  int threads = 1;               // matcher threads (0 = all)
+  int threads = 1;                    // matcher threads (0 = all)
   void Validate() const;
 };
 
@@ -60,9 +59,9 @@ const char* TrackingStatusName(TrackingStatus status);
 
 struct TrackingState {
   TrackingStatus status = TrackingStatus::kLost;
-  std::string reason;   // why the frame is lost ("" when tracked)
-  int matches = 0;      // 3-D-2-D correspondences given to RANSAC
-  int inliers = 0;      // RANSAC inliers after refinement
+  std::string reason;  // why the frame is lost ("" when tracked)
+  int matches = 0;     // 3-D-2-D correspondences given to RANSAC
+  int inliers = 0;     // RANSAC inliers after refinement
 };
 
 struct OdometryResult {
@@ -111,11 +110,12 @@ class Odometry {
   PnpResult EstimateAgainst(const FrameFeatures& frame, const Reference& ref, int* matches) const;
   // EPnP RANSAC against the window's points; match[i] = the point of
   // keypoint i (-1: none) when it returns.
-  PnpResult EstimateAgainstWindow(const FrameFeatures& frame, std::vector<int>* match,
-                                  int* matches) const;
+  PnpResult EstimateAgainstWindow(const FrameFeatures& frame, std::vector<int>* match, int* matches) const;
   // Adds a tracked frame to the window (points refreshed or created).
-  void UpdateWindow(const FrameFeatures& frame, const Eigen::Isometry3d& world_from_cam,
-                    const std::vector<int>& match, const std::vector<int>& inliers);
+  void UpdateWindow(const FrameFeatures& frame,
+                    const Eigen::Isometry3d& world_from_cam,
+                    const std::vector<int>& match,
+                    const std::vector<int>& inliers);
 
   OdometryOptions options_;
   PinholeCamera camera_;
@@ -123,9 +123,9 @@ class Odometry {
   bool initialised_ = false;
   // The window: its frames' times and its distinct points.
   std::deque<double> window_times_;
-  cv::Mat point_descriptors_;                 // one row per point
-  std::vector<Eigen::Vector3d> points_;       // in the world
-  std::vector<double> point_last_seen_;       // timestamp of the last frame that saw it
+  cv::Mat point_descriptors_;            // one row per point
+  std::vector<Eigen::Vector3d> points_;  // in the world
+  std::vector<double> point_last_seen_;  // timestamp of the last frame that saw it
   std::vector<Reference> keyframes_;
   Eigen::Isometry3d last_pose_ = Eigen::Isometry3d::Identity();
 };

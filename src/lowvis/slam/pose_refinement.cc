@@ -51,10 +51,14 @@ struct DepthResidual {
 
 double KinectDepthSigma(double z) { return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4); }
 
-void RefinePoseRgbd(const std::vector<Eigen::Vector3d>& points, const std::vector<cv::Point2f>& pixels,
-                    const std::vector<double>& depths, const PinholeCamera& camera, double sigma_px,
+void RefinePoseRgbd(const std::vector<Eigen::Vector3d>& points,
+                    const std::vector<cv::Point2f>& pixels,
+                    const std::vector<double>& depths,
+                    const PinholeCamera& camera,
+                    double sigma_px,
                     Eigen::Isometry3d* cam_from_world) {
-  LOWVIS_CHECK_ARG(pixels.size() == points.size() && depths.size() == points.size(), "pixels/depths",
+  LOWVIS_CHECK_ARG(pixels.size() == points.size() && depths.size() == points.size(),
+                   "pixels/depths",
                    "one per point (" + std::to_string(points.size()) + ")",
                    std::to_string(pixels.size()) + "/" + std::to_string(depths.size()));
   LOWVIS_CHECK_ARG(sigma_px > 0, "sigma_px", "> 0", sigma_px);
@@ -75,11 +79,13 @@ void RefinePoseRgbd(const std::vector<Eigen::Vector3d>& points, const std::vecto
   for (size_t i = 0; i < points.size(); ++i) {
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReprojectionResidual, 2, 6>(
                                  new ReprojectionResidual(points[i], n[i], scale)),
-                             &huber, pose);
+                             &huber,
+                             pose);
     if (depths[i] > 0) {
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<DepthResidual, 1, 6>(
                                    new DepthResidual(points[i], depths[i], KinectDepthSigma(depths[i]))),
-                               &huber, pose);
+                               &huber,
+                               pose);
     }
   }
   ceres::Solver::Options so;

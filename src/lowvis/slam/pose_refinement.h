@@ -8,10 +8,9 @@
 // link estimator. Pure and reentrant.
 #pragma once
 
-#include <vector>
-
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "lowvis/geometry/camera.h"
 
@@ -23,8 +22,11 @@ double KinectDepthSigma(double z);
 // Refines *cam_from_world so that points[i] projects to the distorted pixel
 // pixels[i] and, where depths[i] > 0, lies at that depth. Fewer than 6
 // points: unchanged. Sizes must agree (std::invalid_argument).
-void RefinePoseRgbd(const std::vector<Eigen::Vector3d>& points, const std::vector<cv::Point2f>& pixels,
-                    const std::vector<double>& depths, const PinholeCamera& camera, double sigma_px,
+void RefinePoseRgbd(const std::vector<Eigen::Vector3d>& points,
+                    const std::vector<cv::Point2f>& pixels,
+                    const std::vector<double>& depths,
+                    const PinholeCamera& camera,
+                    double sigma_px,
                     Eigen::Isometry3d* cam_from_world);
 
 }  // namespace lowvis::slam

@@ -10,10 +10,12 @@
 namespace lowvis::slam {
 
 void DepthOptions::Validate() const {
-  LOWVIS_CHECK_ARG(min_depth_m >= 0 && std::isfinite(min_depth_m), "min_depth_m",
-                   "a finite value >= 0", min_depth_m);
-  LOWVIS_CHECK_ARG(max_depth_m > min_depth_m && std::isfinite(max_depth_m), "max_depth_m",
-                   "a finite value > min_depth_m", max_depth_m);
+  LOWVIS_CHECK_ARG(
+      min_depth_m >= 0 && std::isfinite(min_depth_m), "min_depth_m", "a finite value >= 0", min_depth_m);
+  LOWVIS_CHECK_ARG(max_depth_m > min_depth_m && std::isfinite(max_depth_m),
+                   "max_depth_m",
+                   "a finite value > min_depth_m",
+                   max_depth_m);
   LOWVIS_CHECK_ARG(max_edge_ratio > 0, "max_edge_ratio", "> 0", max_edge_ratio);
 }
 
@@ -44,7 +46,8 @@ double DepthAt(const cv::Mat& depth, const cv::Point2f& pt, const DepthOptions& 
 
 }  // namespace
 
-FrameFeatures ExtractFrameFeatures(const RgbdFrame& frame, const PinholeCamera& camera,
+FrameFeatures ExtractFrameFeatures(const RgbdFrame& frame,
+                                   const PinholeCamera& camera,
                                    const KeypointDetector& detector,
                                    const DescriptorExtractor& extractor,
                                    const DepthOptions& options,
@@ -53,20 +56,21 @@ FrameFeatures ExtractFrameFeatures(const RgbdFrame& frame, const PinholeCamera& 
   FrameFeatures out;
   out.timestamp = frame.timestamp;
   const cv::Mat& image = frame.image;
-  LOWVIS_CHECK_ARG(image.empty() || image.depth() == CV_8U, "frame.image", "an 8-bit image",
-                   image.depth());
-  LOWVIS_CHECK_ARG(frame.depth_m.empty() || frame.depth_m.type() == CV_32FC1, "frame.depth_m",
-                   "CV_32FC1 (metres)", frame.depth_m.type());
+  LOWVIS_CHECK_ARG(image.empty() || image.depth() == CV_8U, "frame.image", "an 8-bit image", image.depth());
+  LOWVIS_CHECK_ARG(frame.depth_m.empty() || frame.depth_m.type() == CV_32FC1,
+                   "frame.depth_m",
+                   "CV_32FC1 (metres)",
+                   frame.depth_m.type());
   if (!image.empty() && !frame.depth_m.empty()) {
-    LOWVIS_CHECK_ARG(image.size() == frame.depth_m.size(), "frame.depth_m",
-                     "the image size " + std::to_string(image.cols) + "x" +
-                         std::to_string(image.rows),
+    LOWVIS_CHECK_ARG(image.size() == frame.depth_m.size(),
+                     "frame.depth_m",
+                     "the image size " + std::to_string(image.cols) + "x" + std::to_string(image.rows),
                      std::to_string(frame.depth_m.cols) + "x" + std::to_string(frame.depth_m.rows));
   }
   if (!image.empty()) {
-    LOWVIS_CHECK_ARG(image.cols == camera.width && image.rows == camera.height, "frame.image",
-                     "the camera size " + std::to_string(camera.width) + "x" +
-                         std::to_string(camera.height),
+    LOWVIS_CHECK_ARG(image.cols == camera.width && image.rows == camera.height,
+                     "frame.image",
+                     "the camera size " + std::to_string(camera.width) + "x" + std::to_string(camera.height),
                      std::to_string(image.cols) + "x" + std::to_string(image.rows));
   }
   const Timer timer;
@@ -76,10 +80,10 @@ FrameFeatures ExtractFrameFeatures(const RgbdFrame& frame, const PinholeCamera& 
   }
   if (out.descriptors.empty()) {
     out.keypoints.clear();
-    out.descriptors = cv::Mat(0, extractor.DescriptorType() == CV_8U
-                                     ? extractor.DescriptorBytes()
-                                     : extractor.DescriptorBytes() / 4,
-                              extractor.DescriptorType());
+    out.descriptors = cv::Mat(
+        0,
+        extractor.DescriptorType() == CV_8U ? extractor.DescriptorBytes() : extractor.DescriptorBytes() / 4,
+        extractor.DescriptorType());
   }
   out.extract_ms = timer.ElapsedMs();
   const double nan = std::numeric_limits<double>::quiet_NaN();

@@ -5,15 +5,14 @@
 // (Hartmann et al., ECMR 2013: a graph SLAM whose descriptor can be swapped).
 #pragma once
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
-#include <Eigen/Geometry>
-#include <opencv2/core.hpp>
 
 #include "lowvis/features/descriptor_extractor.h"
 #include "lowvis/features/keypoint_detector.h"
@@ -45,10 +44,10 @@ struct DepthOptions {
 struct FrameFeatures {
   double timestamp = 0;
   std::vector<cv::KeyPoint> keypoints;
-  cv::Mat descriptors;                          // one row per keypoint
-  std::vector<Eigen::Vector3d> points_in_cam;   // NaN where there is no depth
+  cv::Mat descriptors;                         // one row per keypoint
+  std::vector<Eigen::Vector3d> points_in_cam;  // NaN where there is no depth
   int num_with_depth = 0;
-  double extract_ms = 0;                        // detection + description time
+  double extract_ms = 0;  // detection + description time
   bool HasDepth(size_t i) const { return !std::isnan(points_in_cam[i].z()); }
 };
 
@@ -61,7 +60,8 @@ struct FrameFeatures {
 // argument for an image that is not 8-bit 1/3/4-channel, a depth image that
 // is not CV_32FC1, or sizes that differ from each other or from the camera.
 // An empty or black image gives no keypoints (not an error).
-FrameFeatures ExtractFrameFeatures(const RgbdFrame& frame, const PinholeCamera& camera,
+FrameFeatures ExtractFrameFeatures(const RgbdFrame& frame,
+                                   const PinholeCamera& camera,
                                    const KeypointDetector& detector,
                                    const DescriptorExtractor& extractor,
                                    const DepthOptions& options = {},

@@ -1,9 +1,9 @@
 #include "lowvis/slam/slam_options.h"
 
 #include <functional>
-#include <type_traits>
 #include <map>
 #include <sstream>
+#include <type_traits>
 
 #include "lowvis/core/error.h"
 
@@ -42,9 +42,11 @@ std::string Show(const T& v) {
   return os.str();
 }
 
-#define LOWVIS_FIELD(map, key, type, expr)                                               \
-  map[key] = Field{[](SlamOptions* o, const std::string& t) { o->expr = Parse<type>(key, t); }, \
-                   [](const SlamOptions& o) { return Show<type>(o.expr); }}
+#define LOWVIS_FIELD(map, key, type, expr)                                       \
+  map[key] = Field {                                                             \
+    [](SlamOptions* o, const std::string& t) { o->expr = Parse<type>(key, t); }, \
+        [](const SlamOptions& o) { return Show<type>(o.expr); }                  \
+  }
 
 const std::map<std::string, Field>& Fields() {
   static const std::map<std::string, Field> fields = [] {

@@ -53,8 +53,7 @@ void SlamOptions::Validate() const {
   loops.Validate();
   graph.Validate();
   LOWVIS_CHECK_ARG(window_links >= 0, "window_links", ">= 0", window_links);
-  LOWVIS_CHECK_ARG(proximity_candidates >= 0, "proximity_candidates", ">= 0",
-                   proximity_candidates);
+  LOWVIS_CHECK_ARG(proximity_candidates >= 0, "proximity_candidates", ">= 0", proximity_candidates);
   LOWVIS_CHECK_ARG(proximity_m > 0, "proximity_m", "> 0", proximity_m);
   LOWVIS_CHECK_ARG(proximity_deg > 0, "proximity_deg", "> 0", proximity_deg);
   LOWVIS_CHECK_ARG(fallback_sigma_m > 0, "fallback_sigma_m", "> 0", fallback_sigma_m);
@@ -135,6 +134,18 @@ void SlamSystem::RecordDropped(double timestamp) {
   dropped_.push_back(dropped);
 }
 
+void SlamSystem::RunAndClearBusy(const std::function<void()>& work, bool* busy) {
+  try {
+    work();
+  } catch (...) {  // kept for Finish, which rethrows it on the caller's thread
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!error_) error_ = std::current_exception();
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  *busy = false;
+  cv_.notify_all();
+}
+
 void SlamSystem::FrontEndLoop() {
   for (;;) {
     RgbdFrame frame;
@@ -147,15 +158,7 @@ void SlamSystem::FrontEndLoop() {
       front_busy_ = true;
       cv_.notify_all();
     }
-    try {
-      RunFrontEnd(frame);
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (!error_) error_ = std::current_exception();
-    }
-    std::lock_guard<std::mutex> lock(mutex_);
-    front_busy_ = false;
-    cv_.notify_all();
+    RunAndClearBusy([&] { RunFrontEnd(frame); }, &front_busy_);
   }
 }
 
@@ -170,15 +173,7 @@ void SlamSystem::BackEndLoop() {
       node_queue_.pop_front();
       back_busy_ = true;
     }
-    try {
-      RunBackEnd(node);
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (!error_) error_ = std::current_exception();
-    }
-    std::lock_guard<std::mutex> lock(mutex_);
-    back_busy_ = false;
-    cv_.notify_all();
+    RunAndClearBusy([&] { RunBackEnd(node); }, &back_busy_);
   }
 }
 
@@ -190,18 +185,15 @@ void SlamSystem::RunFrontEnd(const RgbdFrame& input) {
   // The depth camera's pose in the image's frame from the last velocity.
   std::optional<Eigen::Isometry3d> cam_from_depth;
   const double lag = input.depth_timestamp - input.timestamp;
-  if (options_.compensate_depth_delay && std::isfinite(lag) && std::abs(lag) > 1e-4 &&
-      tracked_run_ >= 2) {
+  if (options_.compensate_depth_delay && std::isfinite(lag) && std::abs(lag) > 1e-4 && tracked_run_ >= 2) {
     const double dt = previous_[1].timestamp - previous_[0].timestamp;
     if (dt > 0 && dt < 0.2 && input.timestamp - previous_[1].timestamp < 0.2) {
-      const Eigen::Isometry3d motion =
-          previous_[0].world_from_cam.inverse() * previous_[1].world_from_cam;
+      const Eigen::Isometry3d motion = previous_[0].world_from_cam.inverse() * previous_[1].world_from_cam;
       cam_from_depth = Interpolate(Eigen::Isometry3d::Identity(), motion, lag / dt);
     }
   }
   auto features = std::make_shared<FrameFeatures>(ExtractFrameFeatures(
-      input, camera_, *detector_, *extractor_, options_.depth,
-      cam_from_depth ? &*cam_from_depth : nullptr));
+      input, camera_, *detector_, *extractor_, options_.depth, cam_from_depth ? &*cam_from_depth : nullptr));
   record.keypoints = static_cast<int>(features->keypoints.size());
   record.extract_ms = features->extract_ms;
   const std::shared_ptr<const FrameFeatures> frame = features;
@@ -232,8 +224,8 @@ void SlamSystem::RunFrontEnd(const RgbdFrame& input) {
     tracked_run_ = 0;
   }
   const bool new_node =
-      restart || (r.tracked() && (last_node_ < 0 || NeedsKeyframe(vo_last_node_, r.world_from_cam,
-                                                                  options_.keyframes)));
+      restart ||
+      (r.tracked() && (last_node_ < 0 || NeedsKeyframe(vo_last_node_, r.world_from_cam, options_.keyframes)));
   if (new_node) {
     NodeMessage m;
     m.id = static_cast<uint32_t>(last_node_ + 1);
@@ -287,8 +279,7 @@ void SlamSystem::RunBackEnd(const NodeMessage& node) {
     } else {
       const LinkEstimate svd = EstimateLink(*prev.features, fk, norm_, options_.links, &camera_);
       link.information = svd.ok ? svd.information
-                                : DiagonalInformation(options_.fallback_sigma_m,
-                                                      options_.fallback_sigma_deg);
+                                : DiagonalInformation(options_.fallback_sigma_m, options_.fallback_sigma_deg);
     }
     graph_.AddLink(link);
     linked.insert(k - 1);
@@ -373,8 +364,9 @@ SlamResult SlamSystem::Finish() {
   // Frames in time order: processed ones and dropped ones merged.
   result.frames = frames_;
   result.frames.insert(result.frames.end(), dropped_.begin(), dropped_.end());
-  std::stable_sort(result.frames.begin(), result.frames.end(),
-                   [](const SlamFrame& a, const SlamFrame& b) { return a.timestamp < b.timestamp; });
+  std::stable_sort(result.frames.begin(), result.frames.end(), [](const SlamFrame& a, const SlamFrame& b) {
+    return a.timestamp < b.timestamp;
+  });
   for (const SlamFrame& f : result.frames) {
     if (!f.processed || f.node < 0) continue;
     // Its node: the one it was tracked from, or the next one when that is
@@ -423,11 +415,9 @@ SlamResult SlamSystem::Finish() {
   s.front_end_ms_p95 = Percentile(front_ms, 0.95);
   s.extract_ms_median = Percentile(extract_ms, 0.5);
   s.back_end_ms_median = Percentile(back_end_ms_, 0.5);
-  s.back_end_ms_max = back_end_ms_.empty() ? 0 : *std::max_element(back_end_ms_.begin(),
-                                                                     back_end_ms_.end());
+  s.back_end_ms_max = back_end_ms_.empty() ? 0 : *std::max_element(back_end_ms_.begin(), back_end_ms_.end());
   s.optimise_ms_median = Percentile(optimise_ms_, 0.5);
-  s.optimise_ms_max =
-      optimise_ms_.empty() ? 0 : *std::max_element(optimise_ms_.begin(), optimise_ms_.end());
+  s.optimise_ms_max = optimise_ms_.empty() ? 0 : *std::max_element(optimise_ms_.begin(), optimise_ms_.end());
   s.nodes = static_cast<int>(graph_.NumNodes());
   s.links = static_cast<int>(graph_.NumActiveLinks());
   s.loop_closures = loop_closures_;

@@ -22,17 +22,17 @@
 // Thread contract: Process / TrySubmit / Finish from one caller thread.
 #pragma once
 
+#include <Eigen/Geometry>
 #include <condition_variable>
 #include <deque>
 #include <exception>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "lowvis/features/descriptor_extractor.h"
 #include "lowvis/features/keypoint_detector.h"
@@ -82,7 +82,7 @@ struct SlamOptions {
   // when it is nearer than the one the frame was tracked from); false: the
   // node it was tracked from, as the online estimate.
   bool nearest_node = true;
-  bool threaded = true;      // false: front and back end run inside Process (tests, profiling)
+  bool threaded = true;  // false: front and back end run inside Process (tests, profiling)
   void Validate() const;
 };
 
@@ -160,6 +160,9 @@ class SlamSystem {
     bool restart = false;  // tracking restarted: the predecessor link is a guess
   };
 
+  // Runs one unit of a thread's work, keeps its first exception for Finish,
+  // then clears *busy under the lock and wakes the waiters.
+  void RunAndClearBusy(const std::function<void()>& work, bool* busy);
   void FrontEndLoop();
   void BackEndLoop();
   void RunFrontEnd(const RgbdFrame& frame);

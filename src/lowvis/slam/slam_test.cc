@@ -2,15 +2,16 @@
 // plane-induced warping (an independent renderer: cv::remap of a photograph
 // along rays intersected with the plane z = 2 m) for a known camera path,
 // the keyframe policy by hand, and the front end's bad-input behaviour.
+#include <gtest/gtest.h>
+
 #include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include "lowvis/features/test_images.h"
+#include "lowvis/geometry/testing/fr1_camera.h"
 #include "lowvis/slam/keyframe_policy.h"
 #include "lowvis/slam/odometry.h"
 #include "lowvis/slam/rgbd_frame.h"
@@ -19,14 +20,7 @@
 namespace lowvis::slam {
 namespace {
 
-PinholeCamera TestCamera() {
-  PinholeCamera c;
-  c.fx = 517.3;
-  c.fy = 516.5;
-  c.cx = 318.6;
-  c.cy = 255.3;
-  return c;
-}
+PinholeCamera TestCamera() { return lowvis::testing::Fr1Camera(false); }
 
 cv::Mat PlaneTexture() {
   cv::Mat tex = cv::imread("/usr/share/doc/opencv-doc/examples/data/graf1.png", cv::IMREAD_GRAYSCALE);
@@ -36,8 +30,10 @@ cv::Mat PlaneTexture() {
 
 // The plane z = 2 m of the world seen from world_from_cam: texture pixel =
 // (x, y) / 2 mm + the texture centre, mirrored outside it.
-RgbdFrame RenderPlane(const cv::Mat& texture, const PinholeCamera& cam,
-                      const Eigen::Isometry3d& world_from_cam, double t) {
+RgbdFrame RenderPlane(const cv::Mat& texture,
+                      const PinholeCamera& cam,
+                      const Eigen::Isometry3d& world_from_cam,
+                      double t) {
   cv::Mat map_x(cam.height, cam.width, CV_32F), map_y(cam.height, cam.width, CV_32F);
   cv::Mat depth(cam.height, cam.width, CV_32F);
   const Eigen::Matrix3d r = world_from_cam.linear();
@@ -111,7 +107,7 @@ TEST(RgbdFrame, BackProjectsKeypointsWithDepthOnly) {
     ++with;
     // On the plane z = 2 and on the keypoint's ray.
     EXPECT_NEAR(ff.points_in_cam[i].z(), 2.0, 1e-5);
-    EXPECT_NEAR(ff.points_in_cam[i].x() / 2.0 * cam.fx + cam.cx, std::round(p.x) , 1.0);
+    EXPECT_NEAR(ff.points_in_cam[i].x() / 2.0 * cam.fx + cam.cx, std::round(p.x), 1.0);
   }
   EXPECT_EQ(with, ff.num_with_depth);
   EXPECT_GT(with, 100);
@@ -133,7 +129,8 @@ TEST(RgbdFrame, RejectsBadInput) {
   EXPECT_EQ(black.descriptors.rows, 0);
 }
 
-// The front end alone on the plane: every pose within 7 mm / 0.2 deg of the truth after 12 frames (measured: 5 mm / 0.15 deg; a plane at 2 m is the weakest case for PnP).
+// The front end alone on the plane: every pose within 7 mm / 0.2 deg of the truth after 12 frames (measured:
+// 5 mm / 0.15 deg; a plane at 2 m is the weakest case for PnP).
 TEST(Odometry, TracksATexturedPlane) {
   const PinholeCamera cam = TestCamera();
   const cv::Mat tex = PlaneTexture();
