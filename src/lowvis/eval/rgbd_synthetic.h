@@ -55,8 +55,8 @@ struct SceneTextureOptions {
 
 // Photographs for textures, 640x480 BGR. Lists the image files of `paths`
 // (files, or directories searched recursively, sorted) and cuts each to its
-// most textured 4:3 window (100, 85 or 70 % of the image, at least 480 px
-// wide, so enlarged at most 4/3 times). A photograph is kept if that window
+// most textured 4:3 window (100, 85 or 70 % of the image, at least 440 px
+// wide, so enlarged at most 1.45 times). A photograph is kept if that window
 // has >= 80 % of its 16x16 blocks textured (grey-level deviation >= 6), a mean
 // grey level of 40..225, and is sharp but not noise-like (fine detail / coarse
 // detail in [0.3, 1.1]); one per scene (names that differ only in a one- or
@@ -159,8 +159,8 @@ struct KinectDepthOptions {
   double sigma_z0_m = 0.4;        // z0
   double min_depth_m = 0.4;       // nearer: no depth
   double max_depth_m = 4.0;       // farther: no depth
-  double edge_jump = 0.05;        // a 4-neighbour nearer by more than this fraction of z: hole,
-                                  // plus one more pixel on the far (shadow) side
+  double edge_jump = 0.05;        // a 4-neighbour's depth differs by more than this fraction:
+                                  // hole (both sides), plus one more pixel into the far side's shadow
   double depth_scale = 5000.0;    // units per metre of the 16-bit output
 
   void Validate() const;
@@ -180,15 +180,16 @@ Trajectory ResampleTrajectory(const Trajectory& trajectory, double rate_hz, doub
 // A generated loop around a room: an ellipse of semi-axes (a, b) around the
 // room's centre, gone round once at constant speed, looking outward at the walls
 // (turned towards the direction of travel), pitched down, with a small wobble
-// of height, pitch and yaw. The last pose is one frame before the first, so the
-// path closes.
+// of height (5 cm), pitch (3 deg), yaw (4 deg) and roll (1.5 deg), each a whole
+// number of periods per lap. The last pose is one frame before the first, so
+// the path closes.
 struct RoomLoopOptions {
   double semi_axis_x_m = 2.0, semi_axis_y_m = 1.4;  // the ellipse (room: grown by wall_margin_m)
   double speed_mps = 0.4;                           // used when seconds = 0
   double height_m = 1.4;                            // camera height above the floor
   double pitch_down_deg = 15;                       // mean downward pitch
   double outward_deg = 55;                          // view yaw from travel direction
-  double wobble = 1;                                // scales the height/pitch/yaw wobble
+  double wobble = 1;                                // scales the height/pitch/yaw/roll wobble
   double wall_margin_m = 1.7;                       // walls this far beyond the ellipse
 
   void Validate() const;

@@ -202,19 +202,39 @@ TEST(RgbdRenderer, TexturedAndIndependentOfTheThreadCount) {
   EXPECT_GT(stddev[0], 10.0);  // textured, not flat
 }
 
-TEST(RgbdRenderer, DistortedPixelsBackProjectOntoTheSurface) {
-  const SceneLayout layout = RoomLayout({-3, -3, 0}, {2, 3, 3});
+TEST(RgbdRenderer, DistortedPixelsShowTheirRays) {
+  const SceneLayout layout = RoomLayout({-3, -8, -4}, {2, 8, 6});  // wide: only the wall x = 2 in view
   const RgbdScene scene(layout, RandomTextures(2), 1);
   const PinholeCamera camera = SyntheticFr1Camera(true);
   const RgbdRenderer renderer(scene, camera);
-  const Eigen::Isometry3d pose = LookAlong({0, 0, 1.5}, {1, 0, 0});
+  // Turned 25 degrees and tilted, so that every pixel sees the wall x = 2 at
+  // a slant: a wrong ray would land off the wall or at another depth.
+  const Eigen::Isometry3d pose = LookAlong({0, 0.2, 1.5}, {1.0, std::tan(25 * kPi / 180), -0.15});
   const RenderedRgbd out = renderer.Render(pose);
-  // Every pixel sees the wall x = 2 (2 m ahead); back-projected through the
-  // camera model, each lands on it.
+  // Forward model only (the reference): points of the wall projected through
+  // the distortion, the depth read there (bilinear) is the point's z.
+  int checked = 0;
+  for (double y = -2.0; y <= 6.0; y += 0.1) {
+    for (double z = -1.0; z <= 3.0; z += 0.1) {
+      const Eigen::Vector3d p = pose.inverse() * Eigen::Vector3d(2.0, y, z);
+      if (p.z() <= 0.1) continue;
+      const cv::Point2d px = camera.Project(p);
+      if (px.x < 1 || px.y < 1 || px.x > 638 || px.y > 478) continue;
+      // Only where the forward model is one-to-one (inside fr1's calibrated field).
+      if (std::abs(p.x() / p.z()) > 0.6 || std::abs(p.y() / p.z()) > 0.47) continue;
+      cv::Mat patch;
+      cv::getRectSubPix(out.depth_m, cv::Size(1, 1), cv::Point2f(px), patch, CV_32F);
+      EXPECT_NEAR(patch.at<float>(0, 0), p.z(), 2e-4 * p.z()) << px;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 300);
+  // Back-projected through the camera model (as the TUM reader's users do,
+  // with cv::undistortPoints), pixels land on the wall.
   for (int v = 0; v < 480; v += 43) {
     for (int u = 0; u < 640; u += 43) {
       const Eigen::Vector3d p = pose * camera.BackProject(cv::Point2f(u, v), out.depth_m.at<float>(v, u));
-      EXPECT_NEAR(p.x(), 2.0, 2e-3) << u << "," << v;  // cv::undistortPoints iterates only 5 times
+      EXPECT_NEAR(p.x(), 2.0, 1e-3) << u << "," << v;
     }
   }
 }
