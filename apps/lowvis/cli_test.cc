@@ -1610,7 +1610,8 @@ TEST(CliSlam, MakeRgbdThenRunAndEvalWriteWhatTheReadmeSays) {
   ASSERT_TRUE(fs::exists(fs::path(seq) / "rgb.txt"));
   ASSERT_TRUE(fs::exists(fs::path(seq) / "camera.txt"));
   // An existing sequence is not replaced without --force.
-  CliResult r = RunCli({"make-rgbd", "--out", seq, "--loop-room", "--seconds", "1"}, dir);
+  CliResult r =
+      RunCli({"make-rgbd", "--out", seq, "--trajectory", dir / "seq_path.txt", "--seconds", "1"}, dir);
   ExpectFailureNaming(r, seq);
   EXPECT_TRUE(fs::exists(fs::path(seq) / "rgb.txt"));
 

@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
 #include <filesystem>
 #include <string>
@@ -21,10 +23,23 @@ namespace fs = std::filesystem;
 
 const char* kOpencvDoc = "/usr/share/doc/opencv-doc/examples/data";
 
-// A loop of the room, rendered once per test binary.
+// A loop of the room, rendered once per test process into a folder of its
+// own (CTest runs the tests of this binary as parallel processes), removed
+// at exit.
+struct RenderedLoop {
+  std::string dir;
+  RgbdSequence seq;
+  ~RenderedLoop() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+};
+
 const RgbdSequence& LoopSequence() {
-  static const RgbdSequence seq = [] {
-    const std::string dir = (fs::temp_directory_path() / "lowvis_slam_loop_test").string();
+  static const RenderedLoop loop = [] {
+    RenderedLoop r;
+    r.dir = (fs::temp_directory_path() / ("lowvis_slam_loop_test_" + std::to_string(::getpid()))).string();
+    const std::string& dir = r.dir;
     RgbdSequenceOptions o;
     o.loop_room = true;
     o.loop.semi_axis_x_m = 1.3;
@@ -34,9 +49,10 @@ const RgbdSequence& LoopSequence() {
     o.textures = {kOpencvDoc};
     o.seed = 5;
     WriteSyntheticRgbdSequence(dir, o, true);
-    return OpenTumSequence(dir);
+    r.seq = OpenTumSequence(dir);
+    return r;
   }();
-  return seq;
+  return loop.seq;
 }
 
 TEST(SlamOnSyntheticLoop, TheLoopIsClosedAndClosingItLowersTheAte) {
