@@ -252,6 +252,19 @@ void SlamSystem::RunFrontEnd(const RgbdFrame& input) {
   frames_.push_back(std::move(record));
 }
 
+bool SlamSystem::AddSvdLink(uint32_t from, uint32_t to) {
+  const LinkEstimate e =
+      EstimateLink(*nodes_[from].features, *nodes_[to].features, norm_, options_.links, &camera_);
+  if (!e.ok) return false;
+  PoseGraphLink link;
+  link.from = from;
+  link.to = to;
+  link.from_T_to = e.from_T_to;
+  link.information = e.information;
+  graph_.AddLink(link);
+  return true;
+}
+
 void SlamSystem::RunBackEnd(const NodeMessage& node) {
   const Timer timer;
   const uint32_t k = node.id;
@@ -287,15 +300,8 @@ void SlamSystem::RunBackEnd(const NodeMessage& node) {
   // SVD links to the nodes before the predecessor.
   for (int w = 2; w <= options_.window_links + 1 && static_cast<int>(k) - w >= 0; ++w) {
     const auto j = static_cast<uint32_t>(static_cast<int>(k) - w);
-    const LinkEstimate e = EstimateLink(*nodes_[j].features, fk, norm_, options_.links, &camera_);
     linked.insert(j);
-    if (!e.ok) continue;
-    PoseGraphLink link;
-    link.from = j;
-    link.to = k;
-    link.from_T_to = e.from_T_to;
-    link.information = e.information;
-    graph_.AddLink(link);
+    AddSvdLink(j, k);
   }
   // Loop candidates: the repository's, then nodes near in space.
   const Timer repository_timer;
@@ -322,15 +328,7 @@ void SlamSystem::RunBackEnd(const NodeMessage& node) {
     }
   }
   for (uint32_t j : tries) {
-    const LinkEstimate e = EstimateLink(*nodes_[j].features, fk, norm_, options_.links, &camera_);
-    if (!e.ok) continue;
-    PoseGraphLink link;
-    link.from = j;
-    link.to = k;
-    link.from_T_to = e.from_T_to;
-    link.information = e.information;
-    graph_.AddLink(link);
-    ++loop_closures_;
+    if (AddSvdLink(j, k)) ++loop_closures_;
   }
   if (k > 0) {
     const PoseGraphSummary s = graph_.Optimize();

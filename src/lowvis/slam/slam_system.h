@@ -167,6 +167,9 @@ class SlamSystem {
   void BackEndLoop();
   void RunFrontEnd(const RgbdFrame& frame);
   void RunBackEnd(const NodeMessage& node);
+  // Estimates the SVD link between two nodes already in nodes_ and adds it
+  // to the graph when it is found (back-end thread).
+  bool AddSvdLink(uint32_t from, uint32_t to);
 
   SlamOptions options_;
   PinholeCamera camera_;
