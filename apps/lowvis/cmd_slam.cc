@@ -339,14 +339,7 @@ int RunSlamCompare(const SlamCompareArgs& args) {
 std::string DemoSlam(const std::string& samples, const std::string& out, bool force) {
   // A lap of a room textured with the sample photographs, rendered at 15 Hz.
   const std::string dir = (fs::path(out) / "slam_loop").string();
-  RgbdSequenceOptions ro;
-  ro.loop_room = true;
-  ro.loop.semi_axis_x_m = 1.3;
-  ro.loop.semi_axis_y_m = 1.0;
-  ro.loop.speed_mps = 0.45;
-  ro.rate_hz = 15;
-  ro.textures = {samples};
-  ro.seed = 5;
+  const RgbdSequenceOptions ro = SmallRoomLoopOptions({samples});
   const Timer render;
   if (!fs::exists(fs::path(dir) / "groundtruth.txt") || force) WriteSyntheticRgbdSequence(dir, ro, true);
   const double render_s = render.ElapsedMs() / 1000;

@@ -2307,4 +2307,16 @@ RgbdSequenceSummary WriteSyntheticRgbdSequence(const std::string& dir,
   return summary;
 }
 
+RgbdSequenceOptions SmallRoomLoopOptions(const std::vector<std::string>& textures) {
+  RgbdSequenceOptions o;
+  o.loop_room = true;
+  o.loop.semi_axis_x_m = 1.3;
+  o.loop.semi_axis_y_m = 1.0;
+  o.loop.speed_mps = 0.45;
+  o.rate_hz = 15;
+  o.textures = textures;
+  o.seed = 5;
+  return o;
+}
+
 }  // namespace lowvis

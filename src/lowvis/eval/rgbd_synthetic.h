@@ -276,6 +276,11 @@ RgbdSequenceSummary WriteSyntheticRgbdSequence(const std::string& dir,
 // Z_HUFFMAN_ONLY). Any PNG reader decodes it losslessly.
 std::vector<uint8_t> EncodeFastPng(const cv::Mat& image);
 
+// A short room loop for demos and tests: one lap of a 2.6 m x 2.0 m ellipse
+// at 0.45 m/s, rendered at 15 Hz (about 240 frames), seed 5, textured with
+// the photographs of `textures`.
+RgbdSequenceOptions SmallRoomLoopOptions(const std::vector<std::string>& textures);
+
 // The fr1 intrinsics (517.306408 516.469215 318.643040 255.313989, 640x480),
 // with the fr1 distortion or none.
 PinholeCamera SyntheticFr1Camera(bool with_distortion);

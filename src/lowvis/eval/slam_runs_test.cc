@@ -6,7 +6,6 @@
 #include "lowvis/eval/slam_runs.h"
 
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <cmath>
@@ -40,14 +39,7 @@ const RgbdSequence& LoopSequence() {
     RenderedLoop r;
     r.dir = (fs::temp_directory_path() / ("lowvis_slam_loop_test_" + std::to_string(::getpid()))).string();
     const std::string& dir = r.dir;
-    RgbdSequenceOptions o;
-    o.loop_room = true;
-    o.loop.semi_axis_x_m = 1.3;
-    o.loop.semi_axis_y_m = 1.0;
-    o.loop.speed_mps = 0.45;
-    o.rate_hz = 15;
-    o.textures = {kOpencvDoc};
-    o.seed = 5;
+    const RgbdSequenceOptions o = SmallRoomLoopOptions({kOpencvDoc});
     WriteSyntheticRgbdSequence(dir, o, true);
     r.seq = OpenTumSequence(dir);
     return r;
